@@ -1,0 +1,134 @@
+"""The ``axleload`` command line.
+
+Every command validates the case with the same schema as the web API (:mod:`app.schemas`) and
+calls the same engine entry points (:mod:`core`). Bad input prints one line per problem, naming the
+field, and exits with status 2; outputs are written atomically (never half-written).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+
+from core.errors import CaseError
+from core.results import write_json_atomic
+
+EXIT_BAD_INPUT = 2
+
+
+class InputError(Exception):
+    """Bad user input; the message is shown as is."""
+
+
+def _field_path(loc) -> str:
+    return ".".join(str(p) for p in loc)
+
+
+def format_validation_error(err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        loc = [p for p in e["loc"] if not (isinstance(p, str) and p in {"beam", "plate", "modal", "force",
+               "sdof", "quarter_car", "half_car", "truck", "function-after[_check()]"})]
+        msg = e["msg"].removeprefix("Value error, ")
+        lines.append(f"{_field_path(loc) or '(case)'}: {msg}")
+    return "\n".join(lines)
+
+
+def load_case_file(path: str | Path):
+    """Read and validate a case file; returns the pydantic :class:`app.schemas.Case`."""
+    from .schemas import Case
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"cannot read case file {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
+    try:
+        return Case.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(format_validation_error(exc)) from None
+
+
+def _cmd_run(args) -> int:
+    from core.case import run_case
+
+    case = load_case_file(args.case)
+    started = time.perf_counter()
+    result = run_case(case.to_core())
+    elapsed = time.perf_counter() - started
+    write_json_atomic(result.to_dict(), args.output)
+    print(_summary(result, elapsed, args.output))
+    return 0
+
+
+def _summary(result, elapsed_s: float, output) -> str:
+    lines = [f"simulated {result.time_s.size} steps ({result.time_s[-1]:.3f} s) in {elapsed_s:.3f} s",
+             "bridge frequencies (Hz): " + ", ".join(f"{f:.2f}" for f in result.frequencies_hz[:6])
+             + (" …" if result.frequencies_hz.size > 6 else "")]
+    for ax in result.axles:
+        on = ax.on_bridge(result.bridge_length_m)
+        f = ax.true_force_n[on] if on.any() else ax.true_force_n
+        lines.append(f"vehicle {ax.vehicle} axle {ax.axle}: static {ax.static_load_n / 1e3:.2f} kN, "
+                     f"on the bridge {f.min() / 1e3:.2f}..{f.max() / 1e3:.2f} kN")
+    for name, st in result.stations.items():
+        text = f"station {name}: max deflection {np.max(st.deflection_m) * 1e3:.4f} mm"
+        if st.strain is not None:
+            text += f", max strain {np.max(st.strain) * 1e6:.2f} µε"
+        lines.append(text)
+    lines.append(f"result written to {output}")
+    return "\n".join(lines)
+
+
+def _cmd_modes(args) -> int:
+    from core.bridge.cache import modal_model
+
+    case = load_case_file(args.case)
+    model = modal_model(case.to_core().bridge)
+    write_json_atomic({"frequencies_hz": np.asarray(model.frequencies_hz).tolist()}, args.output)
+    print("frequencies (Hz): " + ", ".join(f"{f:.3f}" for f in model.frequencies_hz))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="axleload", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("run", help="simulate a case file and write the result JSON")
+    p.add_argument("case", help="case file (JSON)")
+    p.add_argument("-o", "--output", required=True, help="result file to write (JSON)")
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("modes", help="compute the bridge's natural frequencies")
+    p.add_argument("case", help="case file (JSON)")
+    p.add_argument("-o", "--output", required=True, help="file to write ({\"frequencies_hz\": [...]})")
+    p.set_defaults(func=_cmd_modes)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+    except CaseError as exc:
+        print(f"error: {exc.field}: {exc.message}", file=sys.stderr)
+    except OSError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

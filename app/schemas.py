@@ -1,0 +1,312 @@
+"""The case file (JSON) as pydantic models: the one schema the CLI and the web API validate with.
+
+Field names are the user-facing contract; every field says its unit and bounds. ``Case.to_core()``
+turns a validated case into the engine's frozen dataclasses (:mod:`core`), which know nothing of
+pydantic.
+"""
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from core.bridge.beam import BeamSpec
+from core.bridge.imported import ModalFileSpec
+from core.bridge.plate import PlateSpec
+from core.case import Case as CoreCase
+from core.road import RoughnessSpec, profile_from_samples, roughness_coefficient
+from core.solver import SolverSettings, Station
+from core.vehicle import (DEFAULT_HALF_CAR, DEFAULT_TRUCK, MovingForce, QuarterCar, RigidBodyVehicle,
+                          SDOFVehicle)
+
+
+class _Model(BaseModel):
+    # Unknown fields are refused so that a typo cannot silently fall back to a default.
+    model_config = ConfigDict(extra="forbid")
+
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+DampingRatio = Annotated[float, Field(ge=0, lt=1, description="Fraction of critical damping")]
+
+
+# ----------------------------------------------------------------------------------------------
+# Bridges
+class BeamBridge(_Model):
+    """Simply supported Euler–Bernoulli beam (closed-form modes); stations and vehicles ignore y."""
+
+    kind: Literal["beam"]
+    length: float = Field(gt=0, le=500, description="Span (m), 0 < length ≤ 500")
+    flexural_rigidity: float = Field(gt=0, allow_inf_nan=False, description="EI (N·m²), > 0")
+    mass_per_length: float = Field(gt=0, allow_inf_nan=False, description="μ (kg/m), > 0")
+    damping_ratio: DampingRatio = 0.02
+    n_modes: int = Field(10, ge=1, le=500, description="Modes kept, 1..500")
+    bottom_fibre_distance: float | None = Field(
+        None, gt=0, description="Neutral axis to bottom fibre (m); needed for strain (else strain is null)")
+
+    def to_core(self) -> BeamSpec:
+        return BeamSpec(length_m=self.length, flexural_rigidity_nm2=self.flexural_rigidity,
+                        mass_per_length_kg_m=self.mass_per_length, damping_ratio=self.damping_ratio,
+                        n_modes=self.n_modes, bottom_fibre_m=self.bottom_fibre_distance)
+
+
+class Mesh(_Model):
+    nx: int = Field(48, ge=2, le=400, description="Elements along the span, 2..400")
+    ny: int = Field(32, ge=1, le=400, description="Elements across the width, 1..400")
+
+
+class PlateBridge(_Model):
+    """Rectangular slab, thin-plate (Kirchhoff) finite elements."""
+
+    kind: Literal["plate"]
+    length: float = Field(gt=0, le=500, description="Span along x (m), 0 < length ≤ 500")
+    width: float = Field(gt=0, le=100, description="Width along y (m), 0 < width ≤ 100")
+    thickness: float = Field(gt=0, le=10, description="Slab thickness (m), 0 < thickness ≤ 10")
+    density: float = Field(gt=0, le=1e5, description="Mass density (kg/m³)")
+    elastic_modulus: float = Field(gt=0, allow_inf_nan=False, description="Young's modulus E (Pa)")
+    poisson_ratio: float = Field(0.15, ge=0, lt=0.5, description="Poisson's ratio, 0 ≤ ν < 0.5")
+    damping_ratio: DampingRatio = 0.02
+    n_modes: int = Field(20, ge=1, le=300, description="Modes kept, 1..300")
+    mesh: Mesh = Mesh()
+    supports: Literal["ss-free", "ss-all"] = Field(
+        "ss-free", description="'ss-free': simply supported at x = 0 and x = length, long edges free; "
+                               "'ss-all': all four edges simply supported")
+
+    def to_core(self) -> PlateSpec:
+        return PlateSpec(length_m=self.length, width_m=self.width, thickness_m=self.thickness,
+                         density_kg_m3=self.density, elastic_modulus_pa=self.elastic_modulus,
+                         poisson_ratio=self.poisson_ratio, damping_ratio=self.damping_ratio,
+                         n_modes=self.n_modes, nx=self.mesh.nx, ny=self.mesh.ny, supports=self.supports)
+
+
+class ModalBridge(_Model):
+    """The user's own FE modes, read from a file (NPZ, JSON or CSV; see docs/modal-format.md)."""
+
+    kind: Literal["modal"]
+    file: str = Field(description="Path to the modes file (.npz, .json or .csv)")
+    damping_ratio: DampingRatio = Field(0.02, description="Used for modes the file gives no damping for")
+    n_modes: int | None = Field(None, ge=1, description="Use only the first n modes")
+
+    def to_core(self) -> ModalFileSpec:
+        return ModalFileSpec(file=self.file, damping_ratio=self.damping_ratio, n_modes=self.n_modes)
+
+
+Bridge = Annotated[Union[BeamBridge, PlateBridge, ModalBridge], Field(discriminator="kind")]
+
+
+# ----------------------------------------------------------------------------------------------
+# Vehicles
+class _Placement(_Model):
+    speed: float = Field(gt=0, le=100, description="Speed at t = 0 (m/s), 0 < speed ≤ 100")
+    lateral_position: float = Field(0.0, description="y of the vehicle's centre line (m)")
+    start_position: float = Field(
+        0.0, ge=-1000, le=1000, description="x of the front axle at t = 0 (m); negative = on the approach")
+    acceleration: float = Field(0.0, ge=-10, le=10, description="Constant acceleration (m/s²), |a| ≤ 10")
+    track: float | None = Field(None, gt=0, le=5, description="Wheel spacing across each axle (m)")
+
+    def _placement(self) -> dict:
+        return dict(speed_m_s=self.speed, lateral_position_m=self.lateral_position,
+                    start_position_m=self.start_position, acceleration_m_s2=self.acceleration,
+                    track_m=self.track)
+
+
+class ForceVehicle(_Placement):
+    """A constant moving force (for validation)."""
+
+    kind: Literal["force"]
+    load: float = Field(gt=0, allow_inf_nan=False, description="Force (N, downward), > 0")
+
+    def to_core(self) -> MovingForce:
+        return MovingForce(load_n=self.load, **self._placement())
+
+
+class SdofVehicle(_Placement):
+    """The paper's single-degree-of-freedom vehicle."""
+
+    kind: Literal["sdof"]
+    mass: float = Field(gt=0, allow_inf_nan=False, description="Mass (kg), > 0")
+    stiffness: float = Field(gt=0, allow_inf_nan=False, description="Spring (N/m), > 0")
+    damping: float = Field(0.0, ge=0, allow_inf_nan=False, description="Damper (N·s/m), ≥ 0")
+
+    def to_core(self) -> SDOFVehicle:
+        return SDOFVehicle(mass_kg=self.mass, stiffness_n_m=self.stiffness, damping_ns_m=self.damping,
+                           **self._placement())
+
+
+class QuarterCarVehicle(_Placement):
+    """Sprung and unsprung masses with suspension and tyre springs/dampers."""
+
+    kind: Literal["quarter_car"]
+    sprung_mass: Positive = Field(4500.0, description="Sprung mass (kg)")
+    unsprung_mass: Positive = Field(500.0, description="Unsprung (axle) mass (kg)")
+    suspension_stiffness: Positive = Field(1.0e6, description="Suspension spring (N/m)")
+    suspension_damping: float = Field(1.0e4, ge=0, description="Suspension damper (N·s/m)")
+    tyre_stiffness: Positive = Field(3.5e6, description="Tyre spring (N/m)")
+    tyre_damping: float = Field(2.0e3, ge=0, description="Tyre damper (N·s/m)")
+
+    def to_core(self) -> QuarterCar:
+        return QuarterCar(sprung_mass_kg=self.sprung_mass, unsprung_mass_kg=self.unsprung_mass,
+                          suspension_stiffness_n_m=self.suspension_stiffness,
+                          suspension_damping_ns_m=self.suspension_damping,
+                          tyre_stiffness_n_m=self.tyre_stiffness, tyre_damping_ns_m=self.tyre_damping,
+                          **self._placement())
+
+
+PerAxle = list[Annotated[float, Field(gt=0, allow_inf_nan=False)]]
+PerAxleDamping = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]]
+
+
+class _RigidBody(_Placement):
+    body_mass: Positive = Field(description="Body (sprung) mass (kg)")
+    pitch_inertia: Positive = Field(description="Body pitch inertia about its centre of gravity (kg·m²)")
+    cg_from_front: float = Field(ge=0, description="Centre of gravity behind the front axle (m)")
+    unsprung_masses: PerAxle = Field(description="One per axle (kg)")
+    suspension_stiffness: PerAxle = Field(description="One per axle (N/m)")
+    suspension_damping: PerAxleDamping = Field(description="One per axle (N·s/m)")
+    tyre_stiffness: PerAxle = Field(description="One per axle (N/m)")
+    tyre_damping: PerAxleDamping = Field(description="One per axle (N·s/m)")
+
+    # Each kind defines ``_spacings()``: the axle spacings front to rear (m).
+
+    @model_validator(mode="after")
+    def _per_axle_lengths(self):
+        n_axles = len(self._spacings()) + 1
+        for name in ("unsprung_masses", "suspension_stiffness", "suspension_damping", "tyre_stiffness",
+                     "tyre_damping"):
+            if len(getattr(self, name)) != n_axles:
+                raise ValueError(f"{name}: needs one value per axle ({n_axles}), got {len(getattr(self, name))}")
+        if self.cg_from_front > sum(self._spacings()):
+            raise ValueError("cg_from_front: the centre of gravity must lie between the first and last axle")
+        return self
+
+    def to_core(self) -> RigidBodyVehicle:
+        return RigidBodyVehicle(
+            body_mass_kg=self.body_mass, pitch_inertia_kgm2=self.pitch_inertia,
+            axle_spacings_m=tuple(self._spacings()), cg_from_front_m=self.cg_from_front,
+            unsprung_masses_kg=tuple(self.unsprung_masses),
+            suspension_stiffness_n_m=tuple(self.suspension_stiffness),
+            suspension_damping_ns_m=tuple(self.suspension_damping),
+            tyre_stiffness_n_m=tuple(self.tyre_stiffness), tyre_damping_ns_m=tuple(self.tyre_damping),
+            kind=self.kind, **self._placement())
+
+
+def _defaults(table: dict, **renames) -> dict:
+    """Schema defaults taken from a core default-vehicle table (one source of the numbers)."""
+    out = {}
+    for core_name, value in table.items():
+        out[renames.get(core_name, core_name)] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+_HALF = _defaults(DEFAULT_HALF_CAR)
+_TRUCK = _defaults(DEFAULT_TRUCK)
+
+
+class HalfCarVehicle(_RigidBody):
+    """Two-axle rigid body in bounce and pitch with two unsprung masses."""
+
+    kind: Literal["half_car"]
+    axle_spacing: Positive = Field(_HALF["axle_spacings_m"][0], description="Front to rear axle (m)")
+    body_mass: Positive = Field(_HALF["body_mass_kg"], description="Body (sprung) mass (kg)")
+    pitch_inertia: Positive = Field(_HALF["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
+    cg_from_front: float = Field(_HALF["cg_from_front_m"], ge=0, description="CG behind the front axle (m)")
+    unsprung_masses: PerAxle = Field(_HALF["unsprung_masses_kg"], description="Front, rear (kg)")
+    suspension_stiffness: PerAxle = Field(_HALF["suspension_stiffness_n_m"], description="Front, rear (N/m)")
+    suspension_damping: PerAxleDamping = Field(_HALF["suspension_damping_ns_m"], description="Front, rear (N·s/m)")
+    tyre_stiffness: PerAxle = Field(_HALF["tyre_stiffness_n_m"], description="Front, rear (N/m)")
+    tyre_damping: PerAxleDamping = Field(_HALF["tyre_damping_ns_m"], description="Front, rear (N·s/m)")
+
+    def _spacings(self) -> list[float]:
+        return [self.axle_spacing]
+
+
+class TruckVehicle(_RigidBody):
+    """N-axle rigid body in bounce and pitch; the defaults are a representative three-axle truck."""
+
+    kind: Literal["truck"]
+    axle_spacings: PerAxle = Field(_TRUCK["axle_spacings_m"], min_length=1,
+                                   description="Distances between consecutive axles, front to rear (m)")
+    body_mass: Positive = Field(_TRUCK["body_mass_kg"], description="Body (sprung) mass (kg)")
+    pitch_inertia: Positive = Field(_TRUCK["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
+    cg_from_front: float = Field(_TRUCK["cg_from_front_m"], ge=0, description="CG behind the front axle (m)")
+    unsprung_masses: PerAxle = Field(_TRUCK["unsprung_masses_kg"], description="One per axle (kg)")
+    suspension_stiffness: PerAxle = Field(_TRUCK["suspension_stiffness_n_m"], description="One per axle (N/m)")
+    suspension_damping: PerAxleDamping = Field(_TRUCK["suspension_damping_ns_m"], description="One per axle (N·s/m)")
+    tyre_stiffness: PerAxle = Field(_TRUCK["tyre_stiffness_n_m"], description="One per axle (N/m)")
+    tyre_damping: PerAxleDamping = Field(_TRUCK["tyre_damping_ns_m"], description="One per axle (N·s/m)")
+
+    def _spacings(self) -> list[float]:
+        return list(self.axle_spacings)
+
+
+VehicleSpec = Annotated[Union[ForceVehicle, SdofVehicle, QuarterCarVehicle, HalfCarVehicle, TruckVehicle],
+                        Field(discriminator="kind")]
+
+
+# ----------------------------------------------------------------------------------------------
+# Road, stations, solver
+class UserProfile(_Model):
+    x: list[float] = Field(min_length=2, description="Positions along the road (m), strictly increasing")
+    elevation: list[float] = Field(min_length=2, description="Elevation (m, upward positive)")
+
+
+class Road(_Model):
+    roughness: str | float = Field(
+        "smooth", description="'smooth', ISO 8608 class 'A'..'H', 'good' | 'average' | 'poor', or "
+                              "Φ(n0) in m³/cycle at n0 = 1/(2π) cycle/m")
+    n_min: float = Field(0.01, gt=0, description="Lowest spatial frequency (cycle/m)")
+    n_max: float = Field(3.0, gt=0, le=100, description="Highest spatial frequency (cycle/m)")
+    seed: int | None = Field(None, ge=0, description="Random seed (same seed → same road)")
+    profile: UserProfile | None = Field(None, description="A measured profile instead of a random one")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.n_min >= self.n_max:
+            raise ValueError("n_min: must be below n_max")
+        if self.profile is None:
+            roughness_coefficient(self.roughness)  # raises ValueError naming the accepted values
+        return self
+
+    def to_core(self):
+        if self.profile is not None:
+            return profile_from_samples(self.profile.x, self.profile.elevation)
+        return RoughnessSpec(phi0_m3=roughness_coefficient(self.roughness), n_min=self.n_min,
+                             n_max=self.n_max, seed=self.seed)
+
+
+class StationSpec(_Model):
+    name: str = Field(min_length=1, max_length=64, description="Station name, unique in the case")
+    x: float = Field(description="x on the deck (m), 0..length")
+    y: float = Field(0.0, description="y on the deck (m), 0..width (ignored by beams)")
+
+    def to_core(self) -> Station:
+        return Station(name=self.name, x_m=self.x, y_m=self.y)
+
+
+class Solver(_Model):
+    time_step: float = Field(0.001, gt=0, le=0.1, description="Time step (s), 0 < dt ≤ 0.1")
+    integrator: Literal["rk4", "newmark"] = Field(
+        "rk4", description="'rk4' (the paper's; conditionally stable) or 'newmark' (average acceleration)")
+    free_vibration_time: float = Field(0.0, ge=0, le=60, description="Time simulated after the last axle leaves (s)")
+    strain_formula: Literal["exact", "three_node"] = Field(
+        "exact", description="'exact': from the model's curvature; 'three_node': the paper's eq. 22")
+    loss_of_contact: bool = Field(True, description="Release a wheel whose force would turn negative")
+
+    def to_core(self) -> SolverSettings:
+        return SolverSettings(time_step_s=self.time_step, integrator=self.integrator,
+                              free_vibration_s=self.free_vibration_time, strain_formula=self.strain_formula,
+                              loss_of_contact=self.loss_of_contact)
+
+
+class Case(_Model):
+    """One crossing: a bridge, vehicles, the road, where to measure, and how to solve."""
+
+    bridge: Bridge
+    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=50)
+    road: Road = Road()
+    stations: list[StationSpec] = Field(default_factory=list, max_length=200)
+    solver: Solver = Solver()
+
+    def to_core(self) -> CoreCase:
+        return CoreCase(bridge=self.bridge.to_core(), vehicles=tuple(v.to_core() for v in self.vehicles),
+                        road=self.road.to_core(), stations=tuple(s.to_core() for s in self.stations),
+                        settings=self.solver.to_core())

@@ -1,0 +1,270 @@
+"""Compiled time-stepping kernels of the coupled vehicle–bridge solver.
+
+Everything that does not depend on the state (contact positions, mode-shape values and slopes
+under every contact, road elevation and its rate, at every step and half step) is precomputed by
+:mod:`core.solver`; these loops only do the state-dependent arithmetic, compiled with numba
+because a Python step loop costs ~100× more than the arithmetic itself.
+
+Shared notation (n_m modes, n_c contacts, n_v vehicle DOFs, sub-step index s, t_s = s·dt/2):
+
+* ``phi[s, c, j]``   mode shape j under contact c (0 when the contact is off the deck)
+* ``vdphi[s, c, j]`` contact speed × ∂φ_j/∂x under contact c (1/s)
+* ``r[s, c]``, ``rd[s, c]`` road elevation (m, up) and its time rate (m/s) under contact c
+* ``A[c, :]``        vehicle DOFs → displacement at the top of contact c's spring
+* ``kc, cc, pst``    contact spring (N/m), damper (N·s/m), static load (N)
+
+The contact force (compression positive) is
+``P = pst + kc (A z − φ·q + r) + cc (A ż − φ·q̇ − vφ'·q + ṙ)``; a contact that would pull
+(P < 0) is released (P = 0) and the step repeated, as in the paper.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _forces(s, q, qd, z, zd, sep, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst,
+            minv, cv, kv, qdd, zdd, P, fv):
+    """Accelerations of the coupled system and the contact forces at sub-step ``s``."""
+    n_m = q.size
+    n_v = z.size
+    n_c = kc.size
+    for j in range(n_m):
+        qdd[j] = -c2[j] * qd[j] - omega2[j] * q[j]
+    for i in range(n_v):
+        acc = 0.0
+        for l in range(n_v):
+            acc -= cv[i, l] * zd[l] + kv[i, l] * z[l]
+        fv[i] = acc
+    for c in range(n_c):
+        if sep[c]:
+            pdyn = -pst[c]
+        else:
+            w = 0.0
+            wd = 0.0
+            for j in range(n_m):
+                w += phi[s, c, j] * q[j]
+                wd += phi[s, c, j] * qd[j] + vdphi[s, c, j] * q[j]
+            az = 0.0
+            azd = 0.0
+            for i in range(n_v):
+                az += A[c, i] * z[i]
+                azd += A[c, i] * zd[i]
+            pdyn = kc[c] * (az - w + r[s, c]) + cc[c] * (azd - wd + rd[s, c])
+        P[c] = pst[c] + pdyn
+        for j in range(n_m):
+            qdd[j] += phi[s, c, j] * P[c]
+        for i in range(n_v):
+            fv[i] -= A[c, i] * pdyn
+    for i in range(n_v):
+        acc = 0.0
+        for l in range(n_v):
+            acc += minv[i, l] * fv[l]
+        zdd[i] = acc
+
+
+@njit(cache=True)
+def _release(P, kc, sep):
+    """Mark contacts that pull (P < 0) as released; True if any was newly released."""
+    changed = False
+    for c in range(P.size):
+        if kc[c] > 0.0 and P[c] < 0.0 and not sep[c]:
+            sep[c] = True
+            changed = True
+    return changed
+
+
+@njit(cache=True)
+def rk4_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst, minv, cv, kv,
+              allow_release, q, qd, qdd, z, zd, zdd, P, released):
+    """Advance steps ``n_start → n_end`` with classical fourth-order Runge–Kutta.
+
+    State histories ``q, qd, qdd`` (n_t, n_m), ``z, zd, zdd`` (n_t, n_v), ``P`` (n_t, n_c) and
+    ``released`` (n_t, n_c) are filled in place; row ``n_start`` must hold the current state.
+    """
+    n_m = omega2.size
+    n_v = minv.shape[0]
+    n_c = kc.size
+    fv = np.empty(n_v)
+    sep = np.zeros(n_c, dtype=np.bool_)
+    none = np.zeros(n_c, dtype=np.bool_)
+    kq = np.empty((4, n_m))
+    kqd = np.empty((4, n_m))
+    kz = np.empty((4, n_v))
+    kzd = np.empty((4, n_v))
+    qt = np.empty(n_m)
+    qdt = np.empty(n_m)
+    zt = np.empty(n_v)
+    zdt = np.empty(n_v)
+    Pt = np.empty(n_c)
+    half = 0.5 * dt
+    for n in range(n_start, n_end):
+        s0 = 2 * n
+        sep[:] = False
+        for _attempt in range(n_c + 1):
+            # stage 1
+            _forces(s0, q[n], qd[n], z[n], zd[n], sep, omega2, c2, phi, vdphi, r, rd, A, kc, cc,
+                    pst, minv, cv, kv, kqd[0], kzd[0], Pt, fv)
+            kq[0, :] = qd[n]
+            kz[0, :] = zd[n]
+            for stage in range(1, 4):
+                h = half if stage < 3 else dt
+                s = s0 + 1 if stage < 3 else s0 + 2
+                for j in range(n_m):
+                    qt[j] = q[n, j] + h * kq[stage - 1, j]
+                    qdt[j] = qd[n, j] + h * kqd[stage - 1, j]
+                for i in range(n_v):
+                    zt[i] = z[n, i] + h * kz[stage - 1, i]
+                    zdt[i] = zd[n, i] + h * kzd[stage - 1, i]
+                _forces(s, qt, qdt, zt, zdt, sep, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst,
+                        minv, cv, kv, kqd[stage], kzd[stage], Pt, fv)
+                kq[stage, :] = qdt
+                kz[stage, :] = zdt
+            w6 = dt / 6.0
+            for j in range(n_m):
+                q[n + 1, j] = q[n, j] + w6 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
+                qd[n + 1, j] = qd[n, j] + w6 * (kqd[0, j] + 2.0 * kqd[1, j] + 2.0 * kqd[2, j] + kqd[3, j])
+            for i in range(n_v):
+                z[n + 1, i] = z[n, i] + w6 * (kz[0, i] + 2.0 * kz[1, i] + 2.0 * kz[2, i] + kz[3, i])
+                zd[n + 1, i] = zd[n, i] + w6 * (kzd[0, i] + 2.0 * kzd[1, i] + 2.0 * kzd[2, i] + kzd[3, i])
+            if not allow_release:
+                break
+            _forces(s0 + 2, q[n + 1], qd[n + 1], z[n + 1], zd[n + 1], none, omega2, c2, phi, vdphi,
+                    r, rd, A, kc, cc, pst, minv, cv, kv, qdt, zdt, Pt, fv)
+            if not _release(Pt, kc, sep):
+                break
+        # Record accelerations and forces at the new state; contacts that pull there are released.
+        sep[:] = False
+        _forces(s0 + 2, q[n + 1], qd[n + 1], z[n + 1], zd[n + 1], sep, omega2, c2, phi, vdphi,
+                r, rd, A, kc, cc, pst, minv, cv, kv, qdd[n + 1], zdd[n + 1], P[n + 1], fv)
+        if allow_release and _release(P[n + 1], kc, sep):
+            _forces(s0 + 2, q[n + 1], qd[n + 1], z[n + 1], zd[n + 1], sep, omega2, c2, phi, vdphi,
+                    r, rd, A, kc, cc, pst, minv, cv, kv, qdd[n + 1], zdd[n + 1], P[n + 1], fv)
+        released[n + 1, :] = sep
+
+
+@njit(cache=True)
+def initial_accelerations(omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst, minv, cv, kv,
+                          q, qd, qdd, z, zd, zdd, P, released):
+    """Fill row 0 of the accelerations and forces from the initial state."""
+    n_v = minv.shape[0]
+    n_c = kc.size
+    sep = np.zeros(n_c, dtype=np.bool_)
+    fv = np.empty(n_v)
+    _forces(0, q[0], qd[0], z[0], zd[0], sep, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst,
+            minv, cv, kv, qdd[0], zdd[0], P[0], fv)
+    released[0, :] = sep
+
+
+@njit(cache=True)
+def _assemble(s, sep, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst, mv, cv, kv, M, C, K, f):
+    """Coupled mass, damping, stiffness and load of ``[q; z]`` at sub-step ``s``."""
+    n_m = omega2.size
+    n_v = mv.shape[0]
+    n_c = kc.size
+    M[:, :] = 0.0
+    C[:, :] = 0.0
+    K[:, :] = 0.0
+    f[:] = 0.0
+    for j in range(n_m):
+        M[j, j] = 1.0
+        C[j, j] = c2[j]
+        K[j, j] = omega2[j]
+    for i in range(n_v):
+        for l in range(n_v):
+            M[n_m + i, n_m + l] = mv[i, l]
+            C[n_m + i, n_m + l] = cv[i, l]
+            K[n_m + i, n_m + l] = kv[i, l]
+    for c in range(n_c):
+        if sep[c]:
+            for i in range(n_v):
+                f[n_m + i] += A[c, i] * pst[c]
+            continue
+        k = kc[c]
+        d = cc[c]
+        road = k * r[s, c] + d * rd[s, c]
+        for j in range(n_m):
+            pj = phi[s, c, j]
+            f[j] += pj * (pst[c] + road)
+            for l in range(n_m):
+                C[j, l] += d * pj * phi[s, c, l]
+                K[j, l] += k * pj * phi[s, c, l] + d * pj * vdphi[s, c, l]
+            for i in range(n_v):
+                C[j, n_m + i] -= d * pj * A[c, i]
+                K[j, n_m + i] -= k * pj * A[c, i]
+        for i in range(n_v):
+            ai = A[c, i]
+            f[n_m + i] -= ai * road
+            for l in range(n_v):
+                C[n_m + i, n_m + l] += d * ai * A[c, l]
+                K[n_m + i, n_m + l] += k * ai * A[c, l]
+            for j in range(n_m):
+                C[n_m + i, j] -= d * ai * phi[s, c, j]
+                K[n_m + i, j] -= ai * (k * phi[s, c, j] + d * vdphi[s, c, j])
+
+
+@njit(cache=True)
+def newmark_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst, mv, minv,
+                  cv, kv, allow_release, q, qd, qdd, z, zd, zdd, P, released):
+    """Advance steps ``n_start → n_end`` with Newmark's average-acceleration rule (β=¼, γ=½).
+
+    Unconditionally stable, so many modes (ω·dt ≫ 1) are allowed; the coupled matrices are
+    assembled at the end of each step (the contact positions move).
+    """
+    n_m = omega2.size
+    n_v = mv.shape[0]
+    n_c = kc.size
+    n = n_m + n_v
+    beta = 0.25
+    gamma = 0.5
+    a0 = 1.0 / (beta * dt * dt)
+    a1 = gamma / (beta * dt)
+    a2 = 1.0 / (beta * dt)
+    a3 = 1.0 / (2.0 * beta) - 1.0
+    a4 = gamma / beta - 1.0
+    a5 = 0.5 * dt * (gamma / beta - 2.0)
+    M = np.empty((n, n))
+    C = np.empty((n, n))
+    K = np.empty((n, n))
+    f = np.empty(n)
+    u = np.empty(n)
+    ud = np.empty(n)
+    udd = np.empty(n)
+    fv = np.empty(n_v)
+    sep = np.zeros(n_c, dtype=np.bool_)
+    none = np.zeros(n_c, dtype=np.bool_)
+    qt = np.empty(n_m)
+    zt = np.empty(n_v)
+    Pt = np.empty(n_c)
+    for step in range(n_start, n_end):
+        s1 = 2 * (step + 1)
+        u[:n_m] = q[step]
+        u[n_m:] = z[step]
+        ud[:n_m] = qd[step]
+        ud[n_m:] = zd[step]
+        udd[:n_m] = qdd[step]
+        udd[n_m:] = zdd[step]
+        sep[:] = False
+        for _attempt in range(n_c + 1):
+            _assemble(s1, sep, omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst, mv, cv, kv, M, C, K, f)
+            rhs = f + M @ (a0 * u + a2 * ud + a3 * udd) + C @ (a1 * u + a4 * ud + a5 * udd)
+            un = np.linalg.solve(K + a0 * M + a1 * C, rhs)
+            uddn = a0 * (un - u) - a2 * ud - a3 * udd
+            udn = ud + dt * ((1.0 - gamma) * udd + gamma * uddn)
+            q[step + 1] = un[:n_m]
+            z[step + 1] = un[n_m:]
+            qd[step + 1] = udn[:n_m]
+            zd[step + 1] = udn[n_m:]
+            qdd[step + 1] = uddn[:n_m]
+            zdd[step + 1] = uddn[n_m:]
+            if not allow_release:
+                break
+            _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], none, omega2, c2, phi,
+                    vdphi, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, Pt, fv)
+            if not _release(Pt, kc, sep):
+                break
+        # Contact forces at the new state, consistent with the contacts released in this step.
+        _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], sep, omega2, c2, phi,
+                vdphi, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, P[step + 1], fv)
+        released[step + 1, :] = sep

@@ -1,0 +1,101 @@
+"""The modal description of a bridge deck, which is all the vehicle–bridge solver needs.
+
+Conventions (used by every implementation):
+
+* Deck plane: ``x`` along the span (0..length_m), ``y`` across the width (0..width_m); a beam has
+  ``width_m == 0`` and ignores ``y``.
+* Mode shapes are **mass-normalised** (``Φᵀ M Φ = I``) vertical deflections, **downward positive**
+  (m per unit modal coordinate, i.e. m/(kg^½·m)); a downward point load ``P`` excites mode ``j``
+  with generalised force ``φ_j(x, y) · P``.
+* Strain mode shapes give the **bottom-fibre longitudinal strain, tension positive**, per unit modal
+  coordinate: ``ε_j = −c · ∂²φ_j/∂x²`` with ``c`` the distance from the neutral axis to the bottom
+  fibre (sagging, i.e. ``∂²w/∂x² < 0`` with ``w`` downward, gives tension).
+"""
+from __future__ import annotations
+
+import abc
+
+import numpy as np
+
+
+class ModalModel(abc.ABC):
+    """Modal properties of a bridge and its mode shapes evaluable at any deck point.
+
+    Attributes
+    ----------
+    frequencies_hz : ndarray, shape (n_modes,)
+        Undamped natural frequencies (Hz), ascending.
+    damping_ratios : ndarray, shape (n_modes,)
+        Modal damping ratios (fraction of critical).
+    length_m, width_m : float
+        Deck extent along and across the span (m); ``width_m = 0`` for a beam.
+    bottom_fibre_m : float or None
+        Distance from the neutral axis to the bottom fibre (m), used for strain; ``None`` when
+        the model cannot give strain.
+    """
+
+    frequencies_hz: np.ndarray
+    damping_ratios: np.ndarray
+    length_m: float
+    width_m: float
+    bottom_fibre_m: float | None
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.frequencies_hz.size)
+
+    @property
+    def omegas(self) -> np.ndarray:
+        """Circular natural frequencies (rad/s)."""
+        return 2.0 * np.pi * np.asarray(self.frequencies_hz, dtype=float)
+
+    @abc.abstractmethod
+    def shapes(self, x, y, dx_order: int = 0) -> np.ndarray:
+        """Mode shapes (or their ``dx_order``-th derivative along x) at deck points.
+
+        Parameters
+        ----------
+        x, y : array_like, broadcastable to shape (n_points,)
+            Deck coordinates (m). Points must lie on the deck (see :meth:`on_deck`).
+        dx_order : {0, 1, 2}
+            0: deflection mode shapes; 1: slope ∂φ/∂x (1/m); 2: curvature ∂²φ/∂x² (1/m²).
+
+        Returns
+        -------
+        ndarray, shape (n_points, n_modes)
+        """
+
+    def strains(self, x, y) -> np.ndarray:
+        """Bottom-fibre longitudinal strain mode shapes (tension positive), shape (n_points, n_modes)."""
+        if self.bottom_fibre_m is None:
+            raise ValueError("this bridge model has no bottom-fibre distance, so it cannot give strain")
+        return -self.bottom_fibre_m * self.shapes(x, y, dx_order=2)
+
+    def strains_three_node(self, x, y, spacing_m: float) -> np.ndarray:
+        """Strain from three deflections along x (the paper's eq. 22 approximation).
+
+        ``ε ≈ −c · (φ(x − s) − 2 φ(x) + φ(x + s)) / s²`` with ``s`` the node spacing (m).
+        """
+        if self.bottom_fibre_m is None:
+            raise ValueError("this bridge model has no bottom-fibre distance, so it cannot give strain")
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        y = np.broadcast_to(np.asarray(y, dtype=float), x.shape)
+        s = float(spacing_m)
+        lo = np.clip(x - s, 0.0, self.length_m)
+        hi = np.clip(x + s, 0.0, self.length_m)
+        second = (self.shapes(lo, y) - 2.0 * self.shapes(x, y) + self.shapes(hi, y)) / s**2
+        return -self.bottom_fibre_m * second
+
+    def on_deck(self, x, y) -> np.ndarray:
+        """Boolean mask of the points that lie on the deck (edges included)."""
+        x = np.asarray(x, dtype=float)
+        inside = (x >= 0.0) & (x <= self.length_m)
+        if self.width_m > 0.0:
+            y = np.asarray(y, dtype=float)
+            inside &= (y >= 0.0) & (y <= self.width_m)
+        return inside
+
+    @property
+    def default_strain_spacing_m(self) -> float:
+        """Node spacing the three-node strain formula uses by default (m)."""
+        return self.length_m / 48.0

@@ -1,0 +1,363 @@
+"""The coupled vehicle–bridge interaction solver.
+
+The bridge enters only through its modes (``q̈_j + 2ξ_jω_j q̇_j + ω_j² q_j = Σ_c φ_j(x_c, y_c) P_c``),
+the vehicles through their linear matrices (:mod:`core.vehicle`), the road through its profile
+(:mod:`core.road`). The state-independent parts of the problem (where every contact is, the mode
+shapes and slopes there, the road under it) are evaluated once for every step and half step with
+vectorised calls; the step loop itself is compiled (:mod:`core._kernels`).
+
+Integrators
+-----------
+``"rk4"``
+    Classical fourth-order Runge–Kutta, as in the paper. Conditionally stable: it diverges when
+    ``ω_max · dt`` exceeds ≈ 2.8 (the edge of its stability region on the imaginary axis), so a case
+    with too many modes for its time step is refused with a message saying so.
+``"newmark"``
+    Average-acceleration Newmark (trapezoidal rule) on the coupled second-order system:
+    unconditionally stable, second-order accurate; the choice for many modes.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _kernels
+from .bridge.base import ModalModel
+from .errors import CaseError
+from .results import AxleResult, SimulationResult, StationResponse
+from .road import RoadProfile, RoughnessSpec, generate_profile
+from .vehicle import LinearVehicle, Vehicle
+
+log = logging.getLogger(__name__)
+
+#: RK4's stability limit on the imaginary axis is 2√2 ≈ 2.83; keep a small margin.
+RK4_STABILITY_LIMIT = 2.8
+INTEGRATORS = ("rk4", "newmark")
+STRAIN_FORMULAS = ("exact", "three_node")
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """How to integrate a crossing.
+
+    Parameters
+    ----------
+    time_step_s : float
+        Time step (s).
+    integrator : {"rk4", "newmark"}
+    free_vibration_s : float
+        Extra time simulated after the last axle has left the bridge (s).
+    strain_formula : {"exact", "three_node"}
+        "exact": bottom-fibre strain from the model's curvature; "three_node": the paper's
+        approximation from three deflections along x (eq. 22).
+    loss_of_contact : bool
+        Release a wheel whose force would turn negative (P = 0) and repeat the step.
+    """
+
+    time_step_s: float = 0.001
+    integrator: str = "rk4"
+    free_vibration_s: float = 0.0
+    strain_formula: str = "exact"
+    loss_of_contact: bool = True
+
+
+@dataclass(frozen=True)
+class Station:
+    """A measuring point on the underside of the deck."""
+
+    name: str
+    x_m: float
+    y_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class _Contacts:
+    """All wheels of all vehicles, flattened (internal)."""
+
+    vehicle: np.ndarray  # (n_c,) vehicle index
+    axle: np.ndarray  # (n_c,) global axle index
+    offset_m: np.ndarray  # (n_c,) distance behind its vehicle's front axle
+    y_m: np.ndarray  # (n_c,)
+    dof_map: np.ndarray  # (n_c, n_v) global vehicle DOFs → top of the contact spring
+    stiffness: np.ndarray
+    damping: np.ndarray
+    static_load: np.ndarray
+    mass: np.ndarray  # (n_v, n_v) global vehicle matrices
+    damping_matrix: np.ndarray
+    stiffness_matrix: np.ndarray
+    axle_vehicle: np.ndarray  # (n_axles,) vehicle index of each axle
+    axle_index: np.ndarray  # (n_axles,) axle number within its vehicle
+    axle_static_load: np.ndarray  # (n_axles,)
+    axle_lateral_m: np.ndarray  # (n_axles,)
+    axle_offset_m: np.ndarray  # (n_axles,)
+
+
+def _flatten(vehicles: Sequence[Vehicle], models: Sequence[LinearVehicle]) -> _Contacts:
+    n_v = sum(m.n_dof for m in models)
+    mass = np.zeros((n_v, n_v))
+    damp = np.zeros((n_v, n_v))
+    stiff = np.zeros((n_v, n_v))
+    rows: dict[str, list] = {k: [] for k in ("vehicle", "axle", "offset", "y", "map", "k", "c", "p")}
+    ax_rows: dict[str, list] = {k: [] for k in ("vehicle", "index", "p", "y", "offset")}
+    base = 0
+    n_axles = 0
+    for iv, (veh, mod) in enumerate(zip(vehicles, models)):
+        sl = slice(base, base + mod.n_dof)
+        mass[sl, sl], damp[sl, sl], stiff[sl, sl] = mod.mass, mod.damping, mod.stiffness
+        if veh.track_m:
+            wheels = (veh.lateral_position_m - veh.track_m / 2, veh.lateral_position_m + veh.track_m / 2)
+        else:
+            wheels = (veh.lateral_position_m,)
+        share = 1.0 / len(wheels)
+        for a in range(mod.n_axles):
+            for y in wheels:
+                row = np.zeros(n_v)
+                row[sl] = mod.axle_dof[a]
+                rows["vehicle"].append(iv)
+                rows["axle"].append(n_axles)
+                rows["offset"].append(mod.axle_offsets_m[a])
+                rows["y"].append(y)
+                rows["map"].append(row)
+                rows["k"].append(share * mod.tyre_stiffness_n_m[a])
+                rows["c"].append(share * mod.tyre_damping_ns_m[a])
+                rows["p"].append(share * mod.static_loads_n[a])
+            ax_rows["vehicle"].append(iv)
+            ax_rows["index"].append(a)
+            ax_rows["p"].append(mod.static_loads_n[a])
+            ax_rows["y"].append(veh.lateral_position_m)
+            ax_rows["offset"].append(mod.axle_offsets_m[a])
+            n_axles += 1
+        base += mod.n_dof
+    return _Contacts(
+        vehicle=np.array(rows["vehicle"], int), axle=np.array(rows["axle"], int),
+        offset_m=np.array(rows["offset"], float), y_m=np.array(rows["y"], float),
+        dof_map=np.array(rows["map"], float).reshape(len(rows["k"]), n_v),
+        stiffness=np.array(rows["k"], float), damping=np.array(rows["c"], float),
+        static_load=np.array(rows["p"], float), mass=mass, damping_matrix=damp,
+        stiffness_matrix=stiff, axle_vehicle=np.array(ax_rows["vehicle"], int),
+        axle_index=np.array(ax_rows["index"], int), axle_static_load=np.array(ax_rows["p"], float),
+        axle_lateral_m=np.array(ax_rows["y"], float), axle_offset_m=np.array(ax_rows["offset"], float),
+    )
+
+
+def crossing_duration_s(bridge_length_m: float, vehicles: Sequence[Vehicle],
+                        models: Sequence[LinearVehicle]) -> float:
+    """Time (s) until the last axle of every vehicle has left the bridge (x > length)."""
+    end = 0.0
+    for i, (veh, mod) in enumerate(zip(vehicles, models)):
+        rear_start = veh.start_position_m - float(mod.axle_offsets_m[-1])
+        if rear_start >= bridge_length_m:
+            raise CaseError(f"vehicles.{i}.start_position",
+                            f"the vehicle starts beyond the bridge (rear axle at x = {rear_start:g} m "
+                            f"≥ length {bridge_length_m:g} m) and never crosses it")
+        t = veh.time_to_travel(bridge_length_m - rear_start)
+        if not math.isfinite(t):
+            raise CaseError(f"vehicles.{i}.acceleration",
+                            "the vehicle stops before its last axle has left the bridge")
+        end = max(end, t)
+    return end
+
+
+def _check_inputs(bridge: ModalModel, vehicles, stations, settings: SolverSettings) -> None:
+    if settings.time_step_s <= 0 or not math.isfinite(settings.time_step_s):
+        raise CaseError("solver.time_step", f"must be > 0 s, got {settings.time_step_s}")
+    if settings.integrator not in INTEGRATORS:
+        raise CaseError("solver.integrator", f"must be one of {INTEGRATORS}, got {settings.integrator!r}")
+    if settings.strain_formula not in STRAIN_FORMULAS:
+        raise CaseError("solver.strain_formula",
+                        f"must be one of {STRAIN_FORMULAS}, got {settings.strain_formula!r}")
+    if settings.free_vibration_s < 0:
+        raise CaseError("solver.free_vibration_time", "must be ≥ 0 s")
+    if not vehicles:
+        raise CaseError("vehicles", "at least one vehicle is needed")
+    for i, st in enumerate(stations):
+        if not bool(bridge.on_deck(st.x_m, st.y_m)):
+            raise CaseError(f"stations.{i}", f"station {st.name!r} at ({st.x_m:g}, {st.y_m:g}) m is off the "
+                            f"deck (0 ≤ x ≤ {bridge.length_m:g}" +
+                            (f", 0 ≤ y ≤ {bridge.width_m:g})" if bridge.width_m > 0 else ")"))
+    names = [st.name for st in stations]
+    if len(set(names)) != len(names):
+        raise CaseError("stations", "station names must be unique")
+    for i, veh in enumerate(vehicles):
+        if veh.speed_m_s <= 0:
+            raise CaseError(f"vehicles.{i}.speed", f"must be > 0 m/s, got {veh.speed_m_s}")
+        if bridge.width_m > 0:
+            half = (veh.track_m or 0.0) / 2
+            lo, hi = veh.lateral_position_m - half, veh.lateral_position_m + half
+            if lo < 0 or hi > bridge.width_m:
+                raise CaseError(f"vehicles.{i}.lateral_position",
+                                f"wheels at y = {lo:g}..{hi:g} m leave the deck width 0..{bridge.width_m:g} m")
+
+
+def _check_rk4(bridge: ModalModel, models: Sequence[LinearVehicle], dt: float) -> None:
+    w_bridge = float(np.max(bridge.omegas)) if bridge.n_modes else 0.0
+    w_vehicle = max((m.max_circular_frequency() for m in models), default=0.0)
+    w_max = max(w_bridge, w_vehicle)
+    if w_max * dt > RK4_STABILITY_LIMIT:
+        where = "bridge mode" if w_bridge >= w_vehicle else "vehicle mode"
+        raise CaseError(
+            "solver.time_step",
+            f"RK4 is unstable here: the highest {where} has ω·dt = {w_max * dt:.3g} > {RK4_STABILITY_LIMIT} "
+            f"(ω = {w_max:.4g} rad/s, dt = {dt:g} s). Use dt ≤ {RK4_STABILITY_LIMIT / w_max:.3g} s, fewer "
+            "modes, or solver.integrator = 'newmark' (unconditionally stable)")
+
+
+def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile | RoughnessSpec | None,
+             stations: Sequence[Station] = (), settings: SolverSettings = SolverSettings(),
+             progress: Callable[[float], None] | None = None) -> SimulationResult:
+    """Simulate vehicles crossing a bridge.
+
+    Parameters
+    ----------
+    bridge : ModalModel
+        Modes of the bridge (see :mod:`core.bridge`).
+    vehicles : sequence of Vehicle
+    road : RoadProfile, RoughnessSpec or None
+        A given profile, a random roughness to generate over the wheels' paths, or None (smooth).
+    stations : sequence of Station
+        Where deflection, strain and acceleration are reported.
+    settings : SolverSettings
+    progress : callable, optional
+        Called with the fraction done (0..1) as the time loop advances.
+
+    Returns
+    -------
+    SimulationResult
+        Time axis from t = 0 until the last axle has left the bridge (plus the free-vibration tail).
+    """
+    _check_inputs(bridge, vehicles, stations, settings)
+    dt = float(settings.time_step_s)
+    models = [v.linear_model() for v in vehicles]
+    if settings.integrator == "rk4":
+        _check_rk4(bridge, models, dt)
+    contacts = _flatten(vehicles, models)
+    duration = crossing_duration_s(bridge.length_m, vehicles, models) + settings.free_vibration_s
+    n_t = int(math.ceil(duration / dt - 1e-9)) + 1
+    time = np.arange(n_t) * dt
+
+    # Contact kinematics at every step and half step (sub-step s ↔ t = s·dt/2).
+    t_sub = np.arange(2 * n_t - 1) * (0.5 * dt)
+    x_front = np.stack([v.front_position_m(t_sub) for v in vehicles], axis=1)  # (n_sub, n_veh)
+    speed = np.stack([v.speed_at(t_sub) for v in vehicles], axis=1)
+    x_c = x_front[:, contacts.vehicle] - contacts.offset_m  # (n_sub, n_c)
+    v_c = speed[:, contacts.vehicle]
+    y_c = np.broadcast_to(contacts.y_m, x_c.shape)
+
+    n_sub, n_c = x_c.shape
+    n_m = bridge.n_modes
+    phi = np.zeros((n_sub, n_c, n_m))
+    vdphi = np.zeros((n_sub, n_c, n_m))
+    on = (x_c >= 0.0) & (x_c <= bridge.length_m)
+    if on.any():
+        xs, ys = x_c[on], y_c[on]
+        phi[on] = bridge.shapes(xs, ys)
+        vdphi[on] = bridge.shapes(xs, ys, dx_order=1) * v_c[on][:, None]
+
+    profile = _road_profile(road, float(x_c.min()), float(x_c.max()))
+    r = profile.elevation(x_c)
+    rd = profile.slope(x_c) * v_c
+
+    n_v = contacts.mass.shape[0]
+    q = np.zeros((n_t, n_m))
+    qd = np.zeros((n_t, n_m))
+    qdd = np.zeros((n_t, n_m))
+    z = np.zeros((n_t, n_v))
+    zd = np.zeros((n_t, n_v))
+    zdd = np.zeros((n_t, n_v))
+    forces = np.zeros((n_t, n_c))
+    released = np.zeros((n_t, n_c), dtype=bool)
+    # At rest, in static equilibrium on the road at the start positions; bridge at rest.
+    n_axles = contacts.axle_static_load.size
+    wheels_per_axle = np.bincount(contacts.axle, minlength=n_axles)
+    road_at_axle = np.bincount(contacts.axle, weights=r[0], minlength=n_axles) / wheels_per_axle
+    base = 0
+    for iv, mod in enumerate(models):
+        if mod.n_dof:
+            z[0, base:base + mod.n_dof] = mod.equilibrium_on_road(road_at_axle[contacts.axle_vehicle == iv])
+        base += mod.n_dof
+
+    omega2 = bridge.omegas**2
+    c2 = 2.0 * bridge.damping_ratios * bridge.omegas
+    minv = np.linalg.inv(contacts.mass) if n_v else np.zeros((0, 0))
+    args = (omega2, c2, phi, vdphi, r, rd, contacts.dof_map, contacts.stiffness, contacts.damping,
+            contacts.static_load)
+    state = (q, qd, qdd, z, zd, zdd, forces, released)
+    _kernels.initial_accelerations(*args, minv, contacts.damping_matrix, contacts.stiffness_matrix, *state)
+
+    n_chunks = 20 if progress is not None else 1
+    edges = np.linspace(0, n_t - 1, n_chunks + 1).astype(int)
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b <= a:
+            continue
+        if settings.integrator == "rk4":
+            _kernels.rk4_steps(a, b, dt, *args, minv, contacts.damping_matrix, contacts.stiffness_matrix,
+                               settings.loss_of_contact, *state)
+        else:
+            _kernels.newmark_steps(a, b, dt, *args, contacts.mass, minv, contacts.damping_matrix,
+                                   contacts.stiffness_matrix, settings.loss_of_contact, *state)
+        if progress is not None:
+            progress(b / (n_t - 1))
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(z))):
+        raise CaseError("solver.time_step", "the time integration diverged; reduce the time step")
+
+    return _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::2], forces,
+                            released, q, qd, qdd, z, profile)
+
+
+def _road_profile(road, x_lo: float, x_hi: float) -> RoadProfile:
+    if road is None:
+        road = RoughnessSpec(phi0_m3=0.0)
+    if isinstance(road, RoughnessSpec):
+        return generate_profile(road, x_lo, x_hi)
+    if not road.covers(x_lo, x_hi):
+        raise CaseError("road.profile.x", f"the profile must cover every wheel's path, x = {x_lo:g}..{x_hi:g} m")
+    return road
+
+
+def station_shapes(bridge: ModalModel, stations: Sequence[Station], settings: SolverSettings):
+    """Deflection and strain mode shapes at the stations, each (n_stations, n_modes) (strain may be None)."""
+    if not stations:
+        return np.zeros((0, bridge.n_modes)), np.zeros((0, bridge.n_modes))
+    x = np.array([s.x_m for s in stations])
+    y = np.array([s.y_m for s in stations])
+    defl = bridge.shapes(x, y)
+    if bridge.bottom_fibre_m is None:
+        return defl, None
+    if settings.strain_formula == "three_node":
+        strain = bridge.strains_three_node(x, y, bridge.default_strain_spacing_m)
+    else:
+        strain = bridge.strains(x, y)
+    return defl, strain
+
+
+def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, forces, released,
+                     q, qd, qdd, z, profile) -> SimulationResult:
+    n_axles = contacts.axle_static_load.size
+    axle_force = np.zeros((time.size, n_axles))
+    np.add.at(axle_force.T, contacts.axle, forces.T)
+    axles = []
+    for a in range(n_axles):
+        iv = contacts.axle_vehicle[a]
+        x_axle = vehicles[iv].front_position_m(time) - contacts.axle_offset_m[a]
+        axles.append(AxleResult(
+            vehicle=int(iv), axle=int(contacts.axle_index[a]), position_x_m=x_axle,
+            lateral_position_m=float(contacts.axle_lateral_m[a]),
+            static_load_n=float(contacts.axle_static_load[a]), true_force_n=axle_force[:, a],
+            wheel_released=released[:, contacts.axle == a].any(axis=1),
+        ))
+    defl_shapes, strain_shapes = station_shapes(bridge, stations, settings)
+    out = {}
+    for i, st in enumerate(stations):
+        out[st.name] = StationResponse(
+            x_m=st.x_m, y_m=st.y_m, deflection_m=q @ defl_shapes[i],
+            strain=None if strain_shapes is None else q @ strain_shapes[i],
+            acceleration_m_s2=qdd @ defl_shapes[i],
+        )
+    return SimulationResult(time_s=time, frequencies_hz=np.asarray(bridge.frequencies_hz, float),
+                            axles=axles, stations=out, modal_displacement=q, modal_velocity=qd,
+                            modal_acceleration=qdd, vehicle_displacement=z, road=profile,
+                            bridge_length_m=bridge.length_m)
