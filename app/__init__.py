@@ -1,0 +1,1 @@
+"""axleload's application layer: the case-file schema, the command line (and, later, the web API)."""
