@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,11 @@ def format_validation_error(err: ValidationError) -> str:
         loc = [p for p in e["loc"] if not (isinstance(p, str) and p in {"beam", "plate", "modal", "force",
                "sdof", "quarter_car", "half_car", "truck", "function-after[_check()]"})]
         msg = e["msg"].removeprefix("Value error, ")
+        # Cross-field checks say which field they concern as "name: ..."; fold it into the path.
+        match = re.match(r"^([a-z_][a-z0-9_]*): (.*)$", msg, flags=re.S)
+        if match:
+            loc = [*loc, match.group(1)]
+            msg = match.group(2)
         lines.append(f"{_field_path(loc) or '(case)'}: {msg}")
     return "\n".join(lines)
 
@@ -54,9 +60,13 @@ def load_case_file(path: str | Path):
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
     try:
-        return Case.model_validate(data)
+        case = Case.model_validate(data)
     except ValidationError as exc:
         raise InputError(format_validation_error(exc)) from None
+    file = getattr(case.bridge, "file", None)
+    if file is not None and not Path(file).is_absolute():
+        case.bridge.file = str(path.parent / file)  # a modes file is named relative to its case file
+    return case
 
 
 def _cmd_run(args) -> int:

@@ -263,7 +263,10 @@ class Road(_Model):
         if self.n_min >= self.n_max:
             raise ValueError("n_min: must be below n_max")
         if self.profile is None:
-            roughness_coefficient(self.roughness)  # raises ValueError naming the accepted values
+            try:
+                roughness_coefficient(self.roughness)
+            except ValueError as exc:
+                raise ValueError(f"roughness: {exc}") from None
         return self
 
     def to_core(self):
