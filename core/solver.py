@@ -258,8 +258,8 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
         vdphi[on] = bridge.shapes(xs, ys, dx_order=1) * v_c[on][:, None]
 
     profile = _road_profile(road, float(x_c.min()), float(x_c.max()))
-    r = profile.elevation(x_c)
-    rd = profile.slope(x_c) * v_c
+    r, slope = profile.evaluate(x_c)
+    rd = slope * v_c
 
     n_v = contacts.mass.shape[0]
     q = np.zeros((n_t, n_m))

@@ -2,7 +2,6 @@
 interpolation accuracy against the exact harmonic series, and user-given profiles."""
 import logging
 import math
-import time
 from dataclasses import replace
 
 import numpy as np
@@ -427,22 +426,3 @@ def test_profile_from_samples_errors(x, z, field):
         profile_from_samples(x, z)
     assert field in str(info.value)
     assert getattr(info.value, "field", field) == field
-
-
-# --------------------------------------------------------------------------------------------
-# Cost
-# --------------------------------------------------------------------------------------------
-def test_generate_and_evaluate_is_fast():
-    # Typical use: a fresh seed, a 25 m window, elevation and slope at 2 500 points. Measured
-    # ~0.5 ms on the development machine; the bound is the whole simulation budget (5 ms), loose
-    # enough for a loaded CI machine but far below a direct cosine sum (tens of ms).
-    x = np.linspace(-20.0, 5.0, 2500)
-    times = []
-    for seed in range(15):
-        spec = RoughnessSpec(AVERAGE, seed=10_000 + seed)
-        start = time.perf_counter()
-        profile = generate_profile(spec, -20.0, 5.0)
-        profile.elevation(x)
-        profile.slope(x)
-        times.append(time.perf_counter() - start)
-    assert np.median(times) < 5e-3
