@@ -1,0 +1,430 @@
+"""Content-addressed cache of built bridge models (modal analyses).
+
+A plate's eigen-solution takes a noticeable fraction of a second, and a web session or a parameter
+study asks for the same bridge again and again. :func:`modal_model` returns ``spec.build()``,
+remembered under a key derived from the spec's *content*:
+
+``key = sha256(canonical JSON of {cache format version, spec class, spec fields, token})``
+
+* Fields are read from the (frozen) dataclass, nested dataclasses included; numbers are written
+  as floats in ``repr`` form (so ``12`` and ``12.0`` give the same key), containers as lists and
+  dict keys sorted, so the key does not depend on how the spec was typed in.
+* ``token`` is ``spec.cache_token()`` when the spec has that method: a
+  :class:`~core.bridge.imported.ModalFileSpec` returns the sha256 of the file it points at, so
+  editing the file (same path, new content) gives a new key.
+
+Two layers:
+
+1. **In memory** — a small thread-safe LRU (:data:`MEMORY_CACHE_SIZE` models). Concurrent requests
+   for the same key build once; the others wait and share the result.
+2. **On disk** — ``<cache_dir>/<key>.npz``, for models that can be stored as arrays, i.e. whose
+   class has ``to_arrays()`` and a ``from_arrays(spec, arrays)`` classmethod (the plate).
+   Closed-form models (the beam) are cheaper to rebuild than to read and are not written.
+   Files are written atomically and carry the format version, the key, the model class and a
+   checksum of the arrays; a file that does not verify or load is discarded with a warning and
+   the model rebuilt.
+
+The default directory is ``$AXLELOAD_CACHE_DIR``, else ``~/.cache/axleload/modes``;
+``cache_dir=False`` disables the disk layer.
+
+Models returned from the cache are shared between callers: treat them as read-only.
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import importlib
+import json
+import logging
+import math
+import os
+import tempfile
+import threading
+import time
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .base import ModalModel
+
+__all__ = [
+    "CACHE_FORMAT_VERSION",
+    "MEMORY_CACHE_SIZE",
+    "CacheInfo",
+    "cache_info",
+    "cache_key",
+    "clear_memory_cache",
+    "default_cache_dir",
+    "modal_model",
+]
+
+log = logging.getLogger(__name__)
+
+#: Bump when the key recipe or the disk layout changes: old entries then simply stop matching.
+CACHE_FORMAT_VERSION = 1
+#: Number of models kept in memory (least recently used evicted first).
+MEMORY_CACHE_SIZE = 8
+#: Environment variable naming the disk cache directory.
+CACHE_DIR_ENV = "AXLELOAD_CACHE_DIR"
+
+_META_PREFIX = "__axleload_"
+_META_VERSION = _META_PREFIX + "cache_version__"
+_META_KEY = _META_PREFIX + "key__"
+_META_CLASS = _META_PREFIX + "model_class__"
+_META_CHECKSUM = _META_PREFIX + "checksum__"
+# Model classes are re-imported from disk entries only from this package (never arbitrary code).
+_TRUSTED_PACKAGE = __name__.split(".")[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# Keys
+# ---------------------------------------------------------------------------------------------
+
+
+def _class_name(obj_or_cls) -> str:
+    cls = obj_or_cls if isinstance(obj_or_cls, type) else type(obj_or_cls)
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def _canonical(value: Any) -> Any:
+    """A JSON-ready, representation-independent form of a spec value."""
+    if value is None or isinstance(value, (bool, np.bool_)):
+        return None if value is None else bool(value)
+    if isinstance(value, (int, np.integer)):
+        value = int(value)
+        return float(value) if abs(value) <= 2**53 else value
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        # json would write NaN/Infinity, which are not JSON; spell them out instead.
+        return value if math.isfinite(value) else {"__float__": repr(value)}
+    if isinstance(value, str):
+        return value
+    if isinstance(value, enum.Enum):
+        return {"__enum__": _class_name(value), "value": _canonical(value.value)}
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {
+            "__class__": _class_name(value),
+            "fields": {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)},
+        }
+    if isinstance(value, np.ndarray):
+        return {"__ndarray__": str(value.dtype), "shape": list(value.shape), "data": _canonical(value.tolist())}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, (set, frozenset)):
+        return sorted((_canonical(v) for v in value), key=lambda v: json.dumps(v, sort_keys=True))
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in value.items()}
+    raise TypeError(f"cannot derive a cache key from a {type(value).__name__} value ({value!r})")
+
+
+def cache_key(spec) -> str:
+    """The content key (64 hex digits) of a bridge spec.
+
+    Parameters
+    ----------
+    spec : dataclass instance with ``build()``
+        The bridge specification. If it has a ``cache_token()`` method, its string result (e.g.
+        the hash of a referenced file) is part of the key.
+
+    Raises
+    ------
+    TypeError
+        If ``spec`` is not a dataclass instance or holds a value with no canonical form.
+    """
+    if not (dataclasses.is_dataclass(spec) and not isinstance(spec, type)):
+        raise TypeError(f"a bridge spec must be a dataclass instance, got {type(spec).__name__}")
+    token_fn = getattr(spec, "cache_token", None)
+    token = str(token_fn()) if callable(token_fn) else ""
+    payload = {
+        "version": CACHE_FORMAT_VERSION,
+        "spec": _canonical(spec),
+        "token": token,
+    }
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def default_cache_dir() -> Path:
+    """``$AXLELOAD_CACHE_DIR`` if set (and non-empty), else ``~/.cache/axleload/modes``."""
+    env = os.environ.get(CACHE_DIR_ENV, "").strip()
+    return Path(env).expanduser() if env else Path.home() / ".cache" / "axleload" / "modes"
+
+
+def _resolve_dir(cache_dir) -> Path | None:
+    if cache_dir is False:
+        return None
+    if cache_dir is None or cache_dir is True:
+        return default_cache_dir()
+    return Path(cache_dir).expanduser()
+
+
+# ---------------------------------------------------------------------------------------------
+# Statistics
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class CacheInfo:
+    """Cache statistics since the last :func:`clear_memory_cache`.
+
+    Attributes
+    ----------
+    memory_hits, disk_hits, builds : int
+        How many requests were answered from memory, from a disk file, or by building.
+    disk_writes : int
+        Disk entries written.
+    discarded : int
+        Corrupt or unreadable disk entries thrown away.
+    size, maxsize : int
+        Models in memory now, and the memory capacity.
+    last : {"memory", "disk", "build"} or None
+        How the calling thread's most recent :func:`modal_model` request was answered.
+    last_key : str or None
+        That request's key.
+    last_seconds : float or None
+        Its wall time (s).
+    """
+
+    memory_hits: int
+    disk_hits: int
+    builds: int
+    disk_writes: int
+    discarded: int
+    size: int
+    maxsize: int
+    last: str | None
+    last_key: str | None
+    last_seconds: float | None
+
+
+class _ModelCache:
+    def __init__(self, maxsize: int):
+        self.maxsize = int(maxsize)
+        self._lock = threading.Lock()
+        self._models: OrderedDict[str, ModalModel] = OrderedDict()
+        self._building: dict[str, threading.Lock] = {}
+        self._local = threading.local()
+        self._reset_counts()
+
+    def _reset_counts(self) -> None:
+        self.memory_hits = self.disk_hits = self.builds = self.disk_writes = self.discarded = 0
+
+    def clear(self) -> None:
+        with self._lock:
+            self._models.clear()
+            self._reset_counts()
+        self._local.__dict__.clear()
+
+    def info(self) -> CacheInfo:
+        with self._lock:
+            return CacheInfo(
+                memory_hits=self.memory_hits,
+                disk_hits=self.disk_hits,
+                builds=self.builds,
+                disk_writes=self.disk_writes,
+                discarded=self.discarded,
+                size=len(self._models),
+                maxsize=self.maxsize,
+                last=getattr(self._local, "last", None),
+                last_key=getattr(self._local, "last_key", None),
+                last_seconds=getattr(self._local, "last_seconds", None),
+            )
+
+    def _lookup(self, key: str) -> ModalModel | None:
+        with self._lock:
+            model = self._models.get(key)
+            if model is not None:
+                self._models.move_to_end(key)
+            return model
+
+    def _store(self, key: str, model: ModalModel) -> None:
+        with self._lock:
+            self._models[key] = model
+            self._models.move_to_end(key)
+            while len(self._models) > self.maxsize:
+                self._models.popitem(last=False)
+
+    def _count(self, name: str) -> None:
+        with self._lock:
+            setattr(self, name, getattr(self, name) + 1)
+
+    def get(self, spec, cache_dir) -> ModalModel:
+        t0 = time.perf_counter()
+        key = cache_key(spec)
+        model = self._lookup(key)
+        outcome = "memory"
+        if model is None:
+            with self._lock:
+                build_lock = self._building.setdefault(key, threading.Lock())
+            try:
+                with build_lock:  # one thread builds a given key; the others wait for it
+                    model = self._lookup(key)
+                    if model is None:
+                        directory = _resolve_dir(cache_dir)
+                        model = None if directory is None else self._load(spec, key, directory)
+                        if model is not None:
+                            outcome = "disk"
+                        else:
+                            outcome = "build"
+                            model = self._build(spec, key, directory)
+                        self._store(key, model)
+            finally:
+                with self._lock:
+                    self._building.pop(key, None)
+        self._count({"memory": "memory_hits", "disk": "disk_hits", "build": "builds"}[outcome])
+        elapsed = time.perf_counter() - t0
+        self._local.last, self._local.last_key, self._local.last_seconds = outcome, key, elapsed
+        log.debug("modal cache %s for %s (%s…) in %.4f s", outcome, type(spec).__name__, key[:12], elapsed)
+        return model
+
+    # -- disk ----------------------------------------------------------------------------------
+
+    def _load(self, spec, key: str, directory: Path) -> ModalModel | None:
+        path = directory / f"{key}.npz"
+        if not path.exists():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                stored = {name: npz[name] for name in npz.files}
+            version = int(stored.pop(_META_VERSION))
+            if version != CACHE_FORMAT_VERSION:
+                raise ValueError(f"cache format version {version}, expected {CACHE_FORMAT_VERSION}")
+            if str(stored.pop(_META_KEY)) != key:
+                raise ValueError("the entry's key does not match its file name")
+            class_name = str(stored.pop(_META_CLASS))
+            checksum = str(stored.pop(_META_CHECKSUM))
+            arrays = {k: v for k, v in stored.items() if not k.startswith(_META_PREFIX)}
+            if _checksum(arrays) != checksum:
+                raise ValueError("checksum mismatch (the arrays were altered or damaged)")
+            model = _model_class(class_name).from_arrays(spec, arrays)
+            if not isinstance(model, ModalModel):
+                raise TypeError(f"{class_name}.from_arrays returned a {type(model).__name__}")
+        except Exception as exc:  # noqa: BLE001 - any damage means: discard and rebuild
+            log.warning("discarding unreadable modal cache entry %s (%s: %s); rebuilding", path, type(exc).__name__, exc)
+            self._count("discarded")
+            try:
+                path.unlink()
+            except OSError:
+                pass
+            return None
+        return model
+
+    def _build(self, spec, key: str, directory: Path | None) -> ModalModel:
+        t0 = time.perf_counter()
+        model = spec.build()
+        log.info("built %s modes in %.3f s (cache key %s…)", type(spec).__name__, time.perf_counter() - t0, key[:12])
+        if directory is not None and _storable(model):
+            try:
+                _write_entry(directory / f"{key}.npz", key, model)
+            except Exception as exc:  # noqa: BLE001 - a cache that cannot be written is just slower
+                log.warning("could not write modal cache entry in %s (%s: %s)", directory, type(exc).__name__, exc)
+            else:
+                self._count("disk_writes")
+        return model
+
+
+def _storable(model) -> bool:
+    """Whether a model can go to disk: array round trip, and a class that :func:`_model_class` accepts."""
+    cls = type(model)
+    return (
+        callable(getattr(model, "to_arrays", None))
+        and callable(getattr(cls, "from_arrays", None))
+        and cls.__module__.split(".")[0] == _TRUSTED_PACKAGE
+        and "<locals>" not in cls.__qualname__
+    )
+
+
+def _model_class(name: str) -> type:
+    module_name, _, qualname = name.rpartition(":")
+    if not module_name or module_name.split(".")[0] != _TRUSTED_PACKAGE:
+        raise ValueError(f"model class {name!r} is not part of the {_TRUSTED_PACKAGE!r} package")
+    obj: Any = importlib.import_module(module_name)
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    if not (isinstance(obj, type) and issubclass(obj, ModalModel) and callable(getattr(obj, "from_arrays", None))):
+        raise TypeError(f"{name!r} is not a ModalModel class with from_arrays")
+    return obj
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        arr = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}|{arr.dtype.str}|{arr.shape}|".encode())
+        digest.update(arr.tobytes())
+    return digest.hexdigest()
+
+
+def _write_entry(path: Path, key: str, model) -> None:
+    arrays = {k: np.asarray(v) for k, v in model.to_arrays().items()}
+    bad = [k for k in arrays if k.startswith(_META_PREFIX)]
+    if bad or any(a.dtype == object for a in arrays.values()):
+        raise ValueError(f"to_arrays must return plain numeric arrays without reserved names, got {sorted(arrays)}")
+    cls = type(model)
+    meta = {
+        _META_VERSION: np.array(CACHE_FORMAT_VERSION),
+        _META_KEY: np.array(key),
+        _META_CLASS: np.array(f"{cls.__module__}:{cls.__qualname__}"),
+        _META_CHECKSUM: np.array(_checksum(arrays)),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays, **meta)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+# ---------------------------------------------------------------------------------------------
+# Public entry points
+# ---------------------------------------------------------------------------------------------
+
+_CACHE = _ModelCache(MEMORY_CACHE_SIZE)
+
+
+def modal_model(spec, cache_dir: str | os.PathLike | bool | None = None) -> ModalModel:
+    """The built model of a bridge spec, from the cache when its content was seen before.
+
+    Parameters
+    ----------
+    spec : frozen dataclass with ``build()``
+        ``BeamSpec``, ``PlateSpec``, ``ModalFileSpec`` or any other bridge spec.
+    cache_dir : str, path-like, bool or None
+        Disk cache directory. ``None`` (or ``True``): :func:`default_cache_dir`; ``False``: memory
+        only.
+
+    Returns
+    -------
+    ModalModel
+        Shared with other callers asking for the same content: do not modify it.
+
+    Notes
+    -----
+    Errors from ``spec.build()`` propagate unchanged and nothing is cached for that key. Disk
+    problems never fail the call: an unreadable entry is rebuilt, an unwritable directory only
+    logs a warning.
+    """
+    return _CACHE.get(spec, cache_dir)
+
+
+def cache_info() -> CacheInfo:
+    """Statistics of the cache, including how this thread's last request was answered."""
+    return _CACHE.info()
+
+
+def clear_memory_cache() -> None:
+    """Forget every model held in memory and reset the statistics (disk entries stay)."""
+    _CACHE.clear()
