@@ -1,0 +1,165 @@
+"""Engine benchmarks: modal analysis, the paper case, and how the cost grows.
+
+Writes ``benchmarks/results.json`` and the table in ``docs/benchmarks.md``. Run with
+``make bench`` (or ``python benchmarks/run.py``). Times are medians of repeated runs in one process
+(the machines are shared and noisy: compare ratios within one run, not across runs).
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from core.bridge.cache import clear_memory_cache, modal_model  # noqa: E402
+from core.bridge.plate import PlateSpec  # noqa: E402
+from core.road import RoughnessSpec  # noqa: E402
+from core.solver import SolverSettings, Station, simulate  # noqa: E402
+from core.vehicle import DEFAULT_TRUCK, RigidBodyVehicle, SDOFVehicle  # noqa: E402
+
+SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
+            poisson_ratio=0.15, damping_ratio=0.02)
+PAPER_VEHICLE = dict(mass_kg=5000.0, stiffness_n_m=1.0e6, damping_ns_m=500.0, speed_m_s=10.0,
+                     lateral_position_m=2.0)
+STATIONS = [Station("S5", 6.0, 4.0)]
+ROAD = RoughnessSpec(phi0_m3=20e-6, seed=1)
+
+
+def median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def growth_exponent(sizes, times) -> float:
+    """Slope of log(time) against log(size): 1 means linear growth."""
+    return float(np.polyfit(np.log(sizes), np.log(times), 1)[0])
+
+
+def bench_modal_analysis(repeats=5):
+    spec = PlateSpec(**SLAB, n_modes=20, nx=48, ny=32)
+    return median_time(lambda: spec.build(), repeats)
+
+
+def bench_paper_case(bridge, repeats=30):
+    vehicle = SDOFVehicle(**PAPER_VEHICLE)
+    simulate(bridge, [vehicle], ROAD, STATIONS, SolverSettings())  # compile / warm up
+    return median_time(lambda: simulate(bridge, [vehicle], ROAD, STATIONS, SolverSettings()), repeats)
+
+
+def bench_steps(bridge, repeats=10):
+    vehicle = SDOFVehicle(**PAPER_VEHICLE)
+    rows = []
+    for tail in (0.0, 1.2, 3.6, 8.4):  # 1x, 2x, 4x, 8x the crossing's 1.2 s
+        settings = SolverSettings(free_vibration_s=tail)
+        t = median_time(lambda: simulate(bridge, [vehicle], ROAD, STATIONS, settings), repeats)
+        rows.append({"steps": int(round((1.2 + tail) / 0.001)) + 1, "time_s": t})
+    return rows
+
+
+def bench_modes(repeats=10):
+    vehicle = SDOFVehicle(**PAPER_VEHICLE)
+    rows = []
+    settings = SolverSettings(time_step_s=2e-4)  # keeps RK4 stable up to 80 modes of the slab (ω·dt ≈ 1.3)
+    for n in (10, 20, 40, 80):
+        bridge = modal_model(PlateSpec(**SLAB, n_modes=n, nx=48, ny=32))
+        simulate(bridge, [vehicle], ROAD, STATIONS, settings)
+        t = median_time(lambda: simulate(bridge, [vehicle], ROAD, STATIONS, settings), repeats)
+        rows.append({"modes": n, "time_s": t})
+    return rows
+
+
+def bench_axles(bridge, repeats=10):
+    rows = []
+    for n_axles in (2, 4, 8, 16):
+        spec = dict(DEFAULT_TRUCK)
+        spec.update(axle_spacings_m=(1.3,) * (n_axles - 1), cg_from_front_m=0.65 * (n_axles - 1),
+                    unsprung_masses_kg=(1000.0,) * n_axles, suspension_stiffness_n_m=(1e6,) * n_axles,
+                    suspension_damping_ns_m=(1.5e4,) * n_axles, tyre_stiffness_n_m=(3.5e6,) * n_axles,
+                    tyre_damping_ns_m=(2e3,) * n_axles)
+        truck = RigidBodyVehicle(kind="truck", speed_m_s=10.0, lateral_position_m=2.0,
+                                 start_position_m=1.3 * (n_axles - 1), **spec)
+        # Same duration for every size: the front axle starts so that the crossing lasts 1.2 s.
+        settings = SolverSettings()
+        simulate(bridge, [truck], ROAD, STATIONS, settings)
+        t = median_time(lambda: simulate(bridge, [truck], ROAD, STATIONS, settings), repeats)
+        rows.append({"axles": n_axles, "time_s": t})
+    return rows
+
+
+def main() -> int:
+    clear_memory_cache()
+    modal_s = bench_modal_analysis()
+    bridge = modal_model(PlateSpec(**SLAB, n_modes=20, nx=48, ny=32))
+    paper_s = bench_paper_case(bridge)
+    steps = bench_steps(bridge)
+    modes = bench_modes()
+    axles = bench_axles(bridge)
+    results = {
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
+        "modal_analysis_48x32_20_modes_s": modal_s,
+        "paper_case_simulation_s": paper_s,
+        "growth": {
+            "steps": {"rows": steps, "exponent": growth_exponent([r["steps"] for r in steps], [r["time_s"] for r in steps])},
+            "modes": {"rows": modes, "exponent": growth_exponent([r["modes"] for r in modes], [r["time_s"] for r in modes])},
+            "axles": {"rows": axles, "exponent": growth_exponent([r["axles"] for r in axles], [r["time_s"] for r in axles])},
+        },
+    }
+    out = ROOT / "benchmarks" / "results.json"
+    out.write_text(json.dumps(results, indent=2) + "\n")
+    write_table(results)
+    print(json.dumps({k: v for k, v in results.items() if k != "growth"}, indent=2))
+    for name, g in results["growth"].items():
+        print(f"growth with {name}: exponent {g['exponent']:.2f}")
+    return 0
+
+
+def write_table(res: dict) -> None:
+    g = res["growth"]
+    lines = [
+        "# Benchmarks",
+        "",
+        "Measured by `make bench` (`benchmarks/run.py`), which writes `benchmarks/results.json`;",
+        "medians of repeated runs in one process, BLAS threads capped to 1,",
+        f"on {res['machine']['cpus']} CPUs, Python {res['machine']['python']}.",
+        "",
+        "| What | Target | Measured |",
+        "|---|---|---|",
+        f"| Slab modal analysis (48×32 BFS plate elements, 20 modes) | ≤ 1 s | {res['modal_analysis_48x32_20_modes_s']:.3f} s |",
+        f"| Paper case simulation (SDOF, 10 m/s, 1201 RK4 steps, modes cached, road generated) | ≤ 5 ms | {res['paper_case_simulation_s'] * 1e3:.2f} ms |",
+        f"| Growth with steps (exponent of time ∝ size^k) | linear (k ≈ 1) | k = {g['steps']['exponent']:.2f} |",
+        f"| Growth with modes (RK4, dt = 0.2 ms) | linear | k = {g['modes']['exponent']:.2f} |",
+        f"| Growth with axles (one truck, 1.2 s crossing) | linear | k = {g['axles']['exponent']:.2f} |",
+        "",
+        "Fixed costs (mode-shape evaluation, road generation, result assembly) pull the exponents",
+        "below 1 at small sizes; the rows show the raw times.",
+        "",
+        "| Steps | Time (ms) |", "|---|---|",
+        *[f"| {r['steps']} | {r['time_s'] * 1e3:.2f} |" for r in g["steps"]["rows"]],
+        "",
+        "| Modes | Time (ms) |", "|---|---|",
+        *[f"| {r['modes']} | {r['time_s'] * 1e3:.2f} |" for r in g["modes"]["rows"]],
+        "",
+        "| Axles | Time (ms) |", "|---|---|",
+        *[f"| {r['axles']} | {r['time_s'] * 1e3:.2f} |" for r in g["axles"]["rows"]],
+        "",
+    ]
+    (ROOT / "docs" / "benchmarks.md").write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
