@@ -119,3 +119,28 @@ def test_bad_inputs_name_their_field(slab):
         with pytest.raises(CaseError) as err:
             simulate(slab, **kwargs)
         assert err.value.field == field, (override, err.value)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json", ".csv"])
+def test_modal_import_round_trip_gives_the_same_simulation(tmp_path, suffix):
+    """Export the slab's modes on its node grid, import them as a user's FE modes, re-simulate."""
+    from core.bridge.imported import read_modes, write_modes
+
+    spec = PlateSpec(**SLAB, n_modes=20, nx=48, ny=32)
+    plate = spec.build()
+    path = write_modes(plate, tmp_path / f"modes{suffix}", x=np.linspace(0, 12, 49), y=np.linspace(0, 8, 33))
+    imported = read_modes(path, damping_ratio=0.02)
+    assert np.allclose(imported.frequencies_hz, plate.frequencies_hz, rtol=1e-12)
+    vehicle = SDOFVehicle(mass_kg=5000.0, stiffness_n_m=1e6, damping_ns_m=500.0, speed_m_s=10.0,
+                          lateral_position_m=2.0)
+    road = RoughnessSpec(phi0_m3=20e-6, seed=1)
+    a = simulate(plate, [vehicle], road, STATIONS, SolverSettings())
+    b = simulate(imported, [vehicle], road, STATIONS, SolverSettings())
+    for name in ("S1", "S5"):
+        da, db = a.stations[name].deflection_m, b.stations[name].deflection_m
+        # Splines through mode shapes sampled every 0.25 m (measured: 2.5e-7 of the peak deflection;
+        # strain, a second derivative between grid lines, 1.2e-3 at S1, off the grid).
+        assert np.max(np.abs(da - db)) < 1e-5 * np.max(np.abs(da))
+        sa, sb = a.stations[name].strain, b.stations[name].strain
+        assert np.max(np.abs(sa - sb)) < 5e-3 * np.max(np.abs(sa))
+    assert np.max(np.abs(a.axles[0].true_force_n - b.axles[0].true_force_n)) < 1e-6 * a.axles[0].static_load_n
