@@ -71,6 +71,7 @@ class SimulationResult:
     vehicle_displacement: np.ndarray
     road: Any = None
     bridge_length_m: float = 0.0
+    static_correction: bool = False
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:

@@ -56,6 +56,11 @@ class SolverSettings:
         approximation from three deflections along x (eq. 22).
     loss_of_contact : bool
         Release a wheel whose force would turn negative (P = 0) and repeat the step.
+    static_correction : bool
+        Add the static response of the modes left out (mode-acceleration method) to the station
+        deflections and strains: ``Σ_c P_c · (IS_static − IS_modal)`` at each contact. Truncated modes
+        miss most of the local strain under a wheel; this restores it. Applied where the bridge model
+        has a static stiffness (plate, beam), not for imported modes.
     """
 
     time_step_s: float = 0.001
@@ -63,6 +68,7 @@ class SolverSettings:
     free_vibration_s: float = 0.0
     strain_formula: str = "exact"
     loss_of_contact: bool = True
+    static_correction: bool = True
 
 
 @dataclass(frozen=True)
@@ -304,8 +310,8 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(z))):
         raise CaseError("solver.time_step", "the time integration diverged; reduce the time step")
 
-    return _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::2], forces,
-                            released, q, qd, qdd, z, profile)
+    return _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::2], y_c[::2],
+                            phi[::2], forces, released, q, qd, qdd, z, profile)
 
 
 def _road_profile(road, x_lo: float, x_hi: float) -> RoadProfile:
@@ -334,7 +340,35 @@ def station_shapes(bridge: ModalModel, stations: Sequence[Station], settings: So
     return defl, strain
 
 
-def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, forces, released,
+def supports_static_correction(bridge: ModalModel) -> bool:
+    """True when the model has a static stiffness description (static influence surfaces)."""
+    from .bridge.beam import BeamModel
+    from .bridge.plate import PlateModel
+
+    return isinstance(bridge, (BeamModel, PlateModel))
+
+
+def _static_correction(bridge, station, response, strain_formula, x_c, y_c, phi_c, forces):
+    """Static response of the truncated modes at a station: Σ_c P_c (IS_static − IS_modal)(x_c)."""
+    from .influence import influence_surface
+
+    on = (x_c >= 0.0) & (x_c <= bridge.length_m)
+    if not on.any():
+        return np.zeros(x_c.shape[0])
+    if response == "deflection":
+        s = bridge.shapes(station.x_m, station.y_m)[0]
+    elif strain_formula == "three_node":
+        s = bridge.strains_three_node(station.x_m, station.y_m, bridge.default_strain_spacing_m)[0]
+    else:
+        s = bridge.strains(station.x_m, station.y_m)[0]
+    modal = phi_c @ (s / bridge.omegas**2)  # (n_t, n_c); zero off the deck
+    static = np.zeros_like(modal)
+    surface = influence_surface(bridge, station, response=response, method="static", strain_formula=strain_formula)
+    static[on] = surface(x_c[on], y_c[on])
+    return np.sum(forces * (static - modal), axis=1)
+
+
+def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, y_c, phi_c, forces, released,
                      q, qd, qdd, z, profile) -> SimulationResult:
     n_axles = contacts.axle_static_load.size
     axle_force = np.zeros((time.size, n_axles))
@@ -350,14 +384,20 @@ def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, 
             wheel_released=released[:, contacts.axle == a].any(axis=1),
         ))
     defl_shapes, strain_shapes = station_shapes(bridge, stations, settings)
+    correct = settings.static_correction and supports_static_correction(bridge)
     out = {}
     for i, st in enumerate(stations):
-        out[st.name] = StationResponse(
-            x_m=st.x_m, y_m=st.y_m, deflection_m=q @ defl_shapes[i],
-            strain=None if strain_shapes is None else q @ strain_shapes[i],
-            acceleration_m_s2=qdd @ defl_shapes[i],
-        )
+        deflection = q @ defl_shapes[i]
+        strain = None if strain_shapes is None else q @ strain_shapes[i]
+        if correct:
+            deflection = deflection + _static_correction(bridge, st, "deflection", settings.strain_formula,
+                                                         x_c, y_c, phi_c, forces)
+            if strain is not None:
+                strain = strain + _static_correction(bridge, st, "strain", settings.strain_formula,
+                                                     x_c, y_c, phi_c, forces)
+        out[st.name] = StationResponse(x_m=st.x_m, y_m=st.y_m, deflection_m=deflection, strain=strain,
+                                       acceleration_m_s2=qdd @ defl_shapes[i])
     return SimulationResult(time_s=time, frequencies_hz=np.asarray(bridge.frequencies_hz, float),
                             axles=axles, stations=out, modal_displacement=q, modal_velocity=qd,
                             modal_acceleration=qdd, vehicle_displacement=z, road=profile,
-                            bridge_length_m=bridge.length_m)
+                            bridge_length_m=bridge.length_m, static_correction=correct)

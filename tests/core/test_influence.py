@@ -244,7 +244,8 @@ def test_quasi_static_crossing_and_exact_decomposition(slab_many_modes):
     p = slab_many_modes
     P = 50e3
     force = MovingForce(load_n=P, speed_m_s=0.3, lateral_position_m=2.0)
-    res = simulate(p, [force], None, [S5, S1], SolverSettings(time_step_s=0.01, integrator="newmark"))
+    res = simulate(p, [force], None, [S5, S1], SolverSettings(time_step_s=0.01, integrator="newmark",
+                                                               static_correction=False))
     x = res.axles[0].position_x_m
     assert x[-1] >= 12.0 and x[0] == 0.0
     for st in (S5, S1):

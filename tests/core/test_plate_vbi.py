@@ -56,7 +56,9 @@ def test_quasi_static_limit_plate(slab_many_modes):
     bridge = slab_many_modes
     force = MovingForce(load_n=50e3, speed_m_s=0.3, lateral_position_m=2.0)
     res = simulate(bridge, [force], None, [Station("S5", 6.0, 4.0)],
-                   SolverSettings(time_step_s=0.01, integrator="newmark"))
+                   SolverSettings(time_step_s=0.01, integrator="newmark", static_correction=False))
+    corrected = simulate(bridge, [force], None, [Station("S5", 6.0, 4.0)],
+                         SolverSettings(time_step_s=0.01, integrator="newmark"))
     x = res.axles[0].position_x_m
     on = (x > 0.0) & (x < 12.0)
     # Modal static flexibility: the exact quasi-static response of the modal model.
@@ -71,6 +73,9 @@ def test_quasi_static_limit_plate(slab_many_modes):
     fe = bridge.fe
     w_static = fe.evaluate(fe.solve_static(fe.point_load_vector(6.0, 4.0)), x[on], np.full(on.sum(), 2.0))
     assert np.max(np.abs(50e3 * w_static - modal_static)) < 0.01 * peak
+    # With the static correction the response is the FE static one (up to the same dynamic part).
+    assert corrected.static_correction
+    assert np.max(np.abs(corrected.stations["S5"].deflection_m[on] - 50e3 * w_static)) < 3e-3 * peak
 
 
 def test_rk4_and_newmark_agree_on_paper_case(slab):
@@ -87,7 +92,9 @@ def test_rk4_and_newmark_agree_on_paper_case(slab):
 
 
 def test_strain_sign_and_three_node_option(slab):
-    force = MovingForce(load_n=50e3, speed_m_s=0.5, lateral_position_m=4.0)
+    # Lane 2 m from the station: right under a point load the exact strain is nearly singular,
+    # which the three-node average (over ±0.5 m here) smooths away.
+    force = MovingForce(load_n=50e3, speed_m_s=0.5, lateral_position_m=2.0)
     exact = simulate(slab, [force], None, STATIONS, SolverSettings(time_step_s=0.01, integrator="newmark"))
     fd = simulate(slab, [force], None, STATIONS,
                   SolverSettings(time_step_s=0.01, integrator="newmark", strain_formula="three_node"))
@@ -134,8 +141,10 @@ def test_modal_import_round_trip_gives_the_same_simulation(tmp_path, suffix):
     vehicle = SDOFVehicle(mass_kg=5000.0, stiffness_n_m=1e6, damping_ns_m=500.0, speed_m_s=10.0,
                           lateral_position_m=2.0)
     road = RoughnessSpec(phi0_m3=20e-6, seed=1)
-    a = simulate(plate, [vehicle], road, STATIONS, SolverSettings())
+    # Imported modes have no stiffness matrix, hence no static correction: compare modal responses.
+    a = simulate(plate, [vehicle], road, STATIONS, SolverSettings(static_correction=False))
     b = simulate(imported, [vehicle], road, STATIONS, SolverSettings())
+    assert not b.static_correction
     for name in ("S1", "S5"):
         da, db = a.stations[name].deflection_m, b.stations[name].deflection_m
         # Splines through mode shapes sampled every 0.25 m (measured: 2.5e-7 of the peak deflection;
@@ -144,3 +153,19 @@ def test_modal_import_round_trip_gives_the_same_simulation(tmp_path, suffix):
         sa, sb = a.stations[name].strain, b.stations[name].strain
         assert np.max(np.abs(sa - sb)) < 5e-3 * np.max(np.abs(sa))
     assert np.max(np.abs(a.axles[0].true_force_n - b.axles[0].true_force_n)) < 1e-6 * a.axles[0].static_load_n
+
+
+def test_static_correction_converges_with_fewer_modes(slab, slab_many_modes):
+    """Mode-acceleration correction: 20 modes + static remainder ≈ 100 modes, for strain above all."""
+    force = MovingForce(load_n=50e3, speed_m_s=10.0, lateral_position_m=2.0)
+    settings = SolverSettings(time_step_s=2e-4, integrator="newmark")
+    ref = simulate(slab_many_modes, [force], None, STATIONS, settings)
+    plain = simulate(slab, [force], None, STATIONS, SolverSettings(time_step_s=2e-4, integrator="newmark",
+                                                                   static_correction=False))
+    fixed = simulate(slab, [force], None, STATIONS, settings)
+    for name in ("S1", "S5"):
+        for field in ("deflection_m", "strain"):
+            r = getattr(ref.stations[name], field)
+            e_plain = np.max(np.abs(getattr(plain.stations[name], field) - r))
+            e_fixed = np.max(np.abs(getattr(fixed.stations[name], field) - r))
+            assert e_fixed < 0.3 * e_plain, (name, field, e_fixed, e_plain)
