@@ -109,6 +109,67 @@ def _cmd_modes(args) -> int:
     return 0
 
 
+def _cmd_presets(args) -> int:
+    from core import presets
+
+    if args.action == "show":
+        if args.name not in presets.names():
+            raise InputError(f"unknown preset {args.name!r}; known: {', '.join(presets.names())}")
+        print(json.dumps(presets.preset(args.name), indent=2))
+        return 0
+    width = max(len(n) for n in presets.names())
+    for name in presets.names():
+        print(f"{name:<{width}}  {presets.describe(name)}")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from .reproduce import table2, write_outputs
+
+    seeds = tuple(range(1, args.seeds + 1))
+    result = table2(seeds=seeds, progress=_progress_bar("table 2") if sys.stderr.isatty() else None)
+    paths = write_outputs(result, args.output)
+    print((Path(args.output) / "table2.md").read_text())
+    print("written: " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def _progress_bar(label: str):
+    """A progress callback (fraction done) that draws on stderr."""
+    def show(fraction: float) -> None:
+        filled = int(30 * fraction)
+        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f} %")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def _cmd_identify(args) -> int:
+    from core.bridge.cache import modal_model
+    from core.measurements import identify_records, measured_result_dict, read_records
+
+    case = load_case_file(args.case)
+    if case.identification is None:
+        raise InputError("identification: the case needs an 'identification' block")
+    core_case = case.to_core()
+    records = read_records(args.measurements)
+    bridge = modal_model(core_case.bridge)
+    ident, paths = identify_records(bridge, core_case.stations, core_case.vehicles, records,
+                                    core_case.identification)
+    out = measured_result_dict(bridge, records, ident, paths, core_case.vehicles)
+    write_json_atomic(out, args.output)
+    for entry in out["axles"]:
+        weight = entry.get("static_weight")
+        text = f"vehicle {entry['vehicle']} axle {entry['axle']}"
+        if weight is not None:
+            text += f": static weight {weight / 1e3:.2f} kN"
+        print(text)
+    print(f"result written to {args.output}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="axleload", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
@@ -121,6 +182,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", help="case file (JSON)")
     p.add_argument("-o", "--output", required=True, help="file to write ({\"frequencies_hz\": [...]})")
     p.set_defaults(func=_cmd_modes)
+    p = sub.add_parser("presets", help="the paper's case studies as case files")
+    p.add_argument("action", nargs="?", choices=["list", "show"], default="list")
+    p.add_argument("name", nargs="?", help="preset to show")
+    p.set_defaults(func=_cmd_presets)
+    p = sub.add_parser("reproduce", help="reproduce the paper's results")
+    p.add_argument("what", choices=["table2"])
+    p.add_argument("-o", "--output", required=True, help="directory for table2.json/.csv/.md and figures.json")
+    p.add_argument("--seeds", type=int, default=5, help="road/noise seeds averaged per row (default 5)")
+    p.set_defaults(func=_cmd_reproduce)
+    p = sub.add_parser("identify", help="identify axle loads from measured records (CSV)")
+    p.add_argument("case", help="case file with bridge, vehicles (speeds, lanes, entry), stations, identification")
+    p.add_argument("--measurements", required=True, help="measurements CSV (docs/measurements-format.md)")
+    p.add_argument("-o", "--output", required=True, help="result file to write (JSON)")
+    p.set_defaults(func=_cmd_identify)
     return parser
 
 

@@ -14,6 +14,7 @@ from core.bridge.beam import BeamSpec
 from core.bridge.imported import ModalFileSpec
 from core.bridge.plate import PlateSpec
 from core.case import Case as CoreCase
+from core.identification import IdentificationSettings, NoiseSpec
 from core.road import RoughnessSpec, profile_from_samples, roughness_coefficient
 from core.solver import SolverSettings, Station
 from core.vehicle import (DEFAULT_HALF_CAR, DEFAULT_TRUCK, MovingForce, QuarterCar, RigidBodyVehicle,
@@ -300,6 +301,51 @@ class Solver(_Model):
                               loss_of_contact=self.loss_of_contact)
 
 
+class Noise(_Model):
+    level: float = Field(0.0, ge=0, le=1, description="Noise level E (0.05 = 5 %), 0 ≤ E ≤ 1")
+    model: Literal["std", "proportional"] = Field(
+        "std", description="'std': R + E·σ(R)·N(0,1); 'proportional': R·(1 + E·N(0,1))")
+    seed: int | None = Field(1, ge=0, description="Random seed of the noise")
+
+    def to_core(self) -> NoiseSpec:
+        return NoiseSpec(level=self.level, model=self.model, seed=self.seed)
+
+
+class Identification(_Model):
+    """Identify the axle loads from station records (the paper's method and others)."""
+
+    response: Literal["deflection", "strain"] = Field("deflection", description="Which records are used")
+    stations: list[str] = Field(min_length=1, max_length=50, description="Names of the stations used")
+    method: Literal["paper", "moses", "crossing"] = Field(
+        "paper", description="'paper': per-step Tikhonov (Deng & Cai eqs. 25–27); 'moses': static axle "
+                             "weights (B-WIM); 'crossing': whole crossing at once, smoothed in time")
+    inertia: Literal["none", "full", "sensors"] = Field(
+        "full", description="Bridge inertia term: 'none' (conventional B-WIM), 'full' (whole-bridge accelerations "
+                            "of the simulation: the paper's idealisation), 'sensors' (from accelerometers)")
+    accelerometers: list[str] = Field(default_factory=list, description="Stations with accelerometers ('sensors')")
+    regularization: Annotated[float, Field(ge=0)] | Literal["auto", "gcv", "lcurve"] = Field(
+        "auto", description="Dimensionless weight ≥ 0, or 'gcv' / 'lcurve' / 'auto' (= GCV)")
+    noise: Noise = Noise()
+    influence: Literal["static", "modal"] = Field(
+        "static", description="Influence surfaces from the static stiffness (the paper's) or the truncated modes")
+    include_damping: bool | None = Field(
+        None, description="Also subtract the bridge's damping-force response (default: no for 'paper', "
+                          "yes for the other methods when an inertia term is used)")
+    trim_fraction: float = Field(0.1, ge=0, lt=0.5, description="Span share excluded at each end (trimmed error)")
+
+    @model_validator(mode="after")
+    def _sensors(self):
+        if self.inertia == "sensors" and not self.accelerometers:
+            raise ValueError("accelerometers: inertia 'sensors' needs at least one accelerometer station")
+        return self
+
+    def to_core(self) -> IdentificationSettings:
+        return IdentificationSettings(
+            response=self.response, stations=tuple(self.stations), method=self.method, inertia=self.inertia,
+            accelerometers=tuple(self.accelerometers), regularization=self.regularization, noise=self.noise.to_core(),
+            influence=self.influence, include_damping=self.include_damping, trim_fraction=self.trim_fraction)
+
+
 class Case(_Model):
     """One crossing: a bridge, vehicles, the road, where to measure, and how to solve."""
 
@@ -308,8 +354,23 @@ class Case(_Model):
     road: Road = Road()
     stations: list[StationSpec] = Field(default_factory=list, max_length=200)
     solver: Solver = Solver()
+    identification: Identification | None = None
+
+    @model_validator(mode="after")
+    def _station_names(self):
+        names = [s.name for s in self.stations]
+        if len(set(names)) != len(names):
+            raise ValueError("stations: station names must be unique")
+        if self.identification is not None:
+            for field_name in ("stations", "accelerometers"):
+                unknown = [n for n in getattr(self.identification, field_name) if n not in names]
+                if unknown:
+                    raise ValueError(f"identification: {field_name} {unknown} are not among the case's stations "
+                                     f"{names}")
+        return self
 
     def to_core(self) -> CoreCase:
         return CoreCase(bridge=self.bridge.to_core(), vehicles=tuple(v.to_core() for v in self.vehicles),
                         road=self.road.to_core(), stations=tuple(s.to_core() for s in self.stations),
-                        settings=self.solver.to_core())
+                        settings=self.solver.to_core(),
+                        identification=None if self.identification is None else self.identification.to_core())

@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .bridge.cache import modal_model
+from .identification import IdentificationSettings, axle_paths, identify, measurements_from_simulation
 from .results import SimulationResult
 from .solver import SolverSettings, Station, simulate
 
@@ -22,6 +23,8 @@ class Case:
     road : RoughnessSpec | RoadProfile | None
     stations : tuple of Station
     settings : SolverSettings
+    identification : IdentificationSettings or None
+        When given, the axle loads are identified from the simulated records (with noise).
     """
 
     bridge: object
@@ -29,10 +32,21 @@ class Case:
     road: object = None
     stations: tuple[Station, ...] = ()
     settings: SolverSettings = SolverSettings()
+    identification: IdentificationSettings | None = None
 
 
 def run_case(case: Case, progress: Callable[[float], None] | None = None,
              cache_dir: str | Path | None | bool = None) -> SimulationResult:
-    """Build (or fetch from the cache) the bridge's modes and simulate the crossing."""
+    """Build (or fetch from the cache) the bridge's modes, simulate, and identify if asked."""
     bridge = modal_model(case.bridge, cache_dir=cache_dir)
-    return simulate(bridge, case.vehicles, case.road, case.stations, case.settings, progress=progress)
+    result = simulate(bridge, case.vehicles, case.road, case.stations, case.settings, progress=progress)
+    if case.identification is None:
+        return result
+    return replace(result, identification=identify_simulated(bridge, case, result))
+
+
+def identify_simulated(bridge, case: Case, result: SimulationResult):
+    """Identify the axle loads of a simulated run from its (noisy) station records."""
+    settings = replace(case.identification, strain_formula=case.settings.strain_formula)
+    measurements = measurements_from_simulation(result, settings)
+    return identify(bridge, case.stations, measurements, axle_paths(result, case.vehicles), settings)

@@ -38,7 +38,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.integrate
 import scipy.linalg
+import scipy.signal
 import scipy.sparse as sp
 
 from .bridge.base import ModalModel
@@ -91,10 +93,14 @@ class IdentificationSettings:
         Influence surfaces from the model's static stiffness (the paper's) or its truncated modes.
     include_damping : bool or None
         Also subtract the response to the bridge's modal damping forces. None: the paper's choice
-        for ``"paper"`` (no: its eq. 23 neglects damping), yes for the other methods when the
-        velocities are known (``inertia="full"``).
+        for ``"paper"`` (no: its eq. 23 neglects damping), yes for the other methods whenever an
+        inertia term is used (with ``"sensors"`` the modal velocities are the integral of the
+        estimated modal accelerations from rest).
     trim_fraction : float
         Share of the span excluded at each end for the trimmed error (the paper's conclusion 5).
+    strain_formula : {"exact", "three_node"}
+        How the strain records were formed (the simulation's ``solver.strain_formula``); the strain
+        influence surfaces and inertia terms are formed the same way.
     """
 
     response: str = "deflection"
@@ -107,6 +113,7 @@ class IdentificationSettings:
     influence: str = "static"
     include_damping: bool | None = None
     trim_fraction: float = 0.1
+    strain_formula: str = "exact"
 
 
 @dataclass(frozen=True)
@@ -255,13 +262,17 @@ def _bridge_part(bridge, stations, meas: Measurements, settings: IdentificationS
         qd = meas.modal_velocity if damping else None
     elif settings.inertia == "sensors":
         qdd = estimate_modal_acceleration(bridge, settings.accelerometers, meas, all_stations)
-        qd = None  # velocities are not measured
+        # Velocities are not measured: integrate from rest (records start before the first axle
+        # arrives, when the bridge is still).
+        qd = scipy.integrate.cumulative_trapezoid(qdd, meas.time_s, axis=0, initial=0.0) if damping else None
     else:
         raise CaseError("identification.inertia", f"must be one of {INERTIA}, got {settings.inertia!r}")
     for i, st in enumerate(stations):
-        out[:, i] = inertia_response(bridge, st, qdd, response=settings.response)
+        out[:, i] = inertia_response(bridge, st, qdd, response=settings.response,
+                                     strain_formula=settings.strain_formula)
         if qd is not None:
-            out[:, i] += damping_response(bridge, st, qd, response=settings.response)
+            out[:, i] += damping_response(bridge, st, qd, response=settings.response,
+                                          strain_formula=settings.strain_formula)
     return out
 
 
@@ -269,8 +280,12 @@ def estimate_modal_acceleration(bridge: ModalModel, names: Sequence[str], meas: 
                                 stations: Sequence[Station]) -> np.ndarray:
     """Modal accelerations from a few accelerometers by modal expansion, (n_t, n_modes).
 
-    With ``k`` accelerometers the ``k`` lowest modes are estimated by least squares (the others
-    are set to zero): the inertia term weights mode ``j`` by ``1/ω_j²``, so the lowest modes carry it.
+    With ``k`` accelerometers the ``k`` lowest modes are estimated by least squares (the others are
+    set to zero): the inertia term weights mode ``j`` by ``1/ω_j²``, so the lowest modes carry it.
+    The higher modes' accelerations are not small, and a bare expansion folds them into the low
+    ones; the records are therefore first low-passed (zero-phase 4th-order Butterworth) at the
+    geometric mean of the k-th and (k+1)-th natural frequencies. On the paper's slab with three
+    accelerometers this cuts the error of the inertia term at S5 from ~20 % to ~5 %.
     """
     if not names:
         raise CaseError("identification.accelerometers", "inertia 'sensors' needs at least one accelerometer")
@@ -283,6 +298,11 @@ def estimate_modal_acceleration(bridge: ModalModel, names: Sequence[str], meas: 
     k = min(len(names), bridge.n_modes)
     phi = bridge.shapes(x, y)[:, :k]  # (n_acc, k)
     acc = np.stack([meas.accelerations[n] for n in names], axis=1)  # (n_t, n_acc)
+    if k < bridge.n_modes and acc.shape[0] > 30:
+        fs = 1.0 / float(np.mean(np.diff(meas.time_s)))
+        cutoff = float(np.sqrt(bridge.frequencies_hz[k - 1] * bridge.frequencies_hz[k]))
+        if cutoff < 0.45 * fs:
+            acc = scipy.signal.sosfiltfilt(scipy.signal.butter(4, cutoff, fs=fs, output="sos"), acc, axis=0)
     coef, *_ = np.linalg.lstsq(phi, acc.T, rcond=None)
     out = np.zeros((acc.shape[0], bridge.n_modes))
     out[:, :k] = coef.T
@@ -303,9 +323,9 @@ def build_problem(bridge: ModalModel, stations: Sequence[Station], meas: Measure
     n_s, n_a = len(stations), len(paths)
     damping = settings.include_damping
     if damping is None:
-        damping = settings.method != "paper" and settings.inertia == "full"
-    surfaces = [influence_surface(bridge, st, response=settings.response, method=settings.influence)
-                for st in stations]
+        damping = settings.method != "paper" and settings.inertia != "none"
+    surfaces = [influence_surface(bridge, st, response=settings.response, method=settings.influence,
+                                  strain_formula=settings.strain_formula) for st in stations]
     H = np.zeros((n_t, n_s, n_a))
     on = np.zeros((n_t, n_a), dtype=bool)
     for a, path in enumerate(paths):
@@ -538,11 +558,15 @@ def _force_spread(problem: _Problem, weights: np.ndarray) -> float:
 #: decides the loads where neither does (an axle right at a support). Measured on the paper's case
 #: at 10 % noise (5 road seeds): mean error 2.5 % with weight 1, 1.4 % with 0.1, 1.3 % with 0.01.
 PRIOR_SCALE = 0.01
+#: Smallest noise level assumed, relative to each record's standard deviation. Clean records still
+#: carry model error (a sensor-estimated inertia term, a discretisation); without a floor GCV
+#: would read them as noise-free and switch the smoothing off.
+NOISE_FLOOR = 1e-2
 
 
 def _crossing(problem: _Problem, weights: np.ndarray, reg, probes_n: int = 12):
     """Whole-crossing solution in units of the reference load; returns (F, α)."""
-    sigma = np.maximum(noise_std(problem.R), 1e-12 * np.max(np.abs(problem.R)))
+    sigma = np.maximum(noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0))
     # Rows weighted by each channel's noise: the residual of the true loads is then ≈ unit white noise.
     weighted = _Problem(H=problem.H / sigma[None, :, None], R=problem.R / sigma[None, :], on=problem.on,
                         h_scale=problem.h_scale)

@@ -9,11 +9,15 @@ Case data (the paper's section 4): a simply supported slab 12 m × 8 m × 0.3 m,
 E = 210 GPa as printed, ν = 0.15, supported along the two 8 m edges; damping 2 % (not given by
 the paper); SDOF vehicle 5000 kg, 1.0e6 N/m, 500 N·s/m; 10 m/s; dt = 0.001 s (RK4). Stations S1
 (3.2, 2.0), S2 (6.0, 2.0), S4 (3.2, 4.0), S5 (6.0, 4.0); routes R1..R4 at y = 1, 2, 4, 6 m.
+Vehicles start 10 m before the bridge (:data:`APPROACH_M`).
 """
 from __future__ import annotations
 
 import copy
 
+#: Vehicles start 10 m before the bridge, at rest on the road: they arrive with the bounce the
+#: approach's roughness has built up, as real traffic does (the paper does not say where they start).
+APPROACH_M = -10.0
 ROUTES_Y_M = {"R1": 1.0, "R2": 2.0, "R3": 4.0, "R4": 6.0}
 STATIONS = {"S1": (3.2, 2.0), "S2": (6.0, 2.0), "S4": (3.2, 4.0), "S5": (6.0, 4.0)}
 
@@ -22,7 +26,7 @@ _BASELINE = {
                "elastic_modulus": 2.1e11, "poisson_ratio": 0.15, "damping_ratio": 0.02,
                "n_modes": 20, "mesh": {"nx": 48, "ny": 32}},
     "vehicles": [{"kind": "sdof", "mass": 5000.0, "stiffness": 1.0e6, "damping": 500.0,
-                  "speed": 10.0, "lateral_position": ROUTES_Y_M["R2"], "start_position": 0.0}],
+                  "speed": 10.0, "lateral_position": ROUTES_Y_M["R2"], "start_position": APPROACH_M}],
     "road": {"roughness": "average", "seed": 1},
     "stations": [{"name": n, "x": x, "y": y} for n, (x, y) in STATIONS.items()],
     "solver": {"time_step": 0.001, "integrator": "rk4"},
@@ -34,7 +38,7 @@ _BASELINE = {
 
 def _second_vehicle(route: str) -> dict:
     v = copy.deepcopy(_BASELINE["vehicles"][0])
-    v.update(lateral_position=ROUTES_Y_M[route], start_position=-4.0)  # 4 m behind the first
+    v.update(lateral_position=ROUTES_Y_M[route], start_position=APPROACH_M - 4.0)  # 4 m behind the first
     return v
 
 

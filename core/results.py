@@ -72,6 +72,7 @@ class SimulationResult:
     road: Any = None
     bridge_length_m: float = 0.0
     static_correction: bool = False
+    identification: Any = None  # core.identification.IdentificationResult, when identified
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -100,9 +101,65 @@ class SimulationResult:
             "modes": {"frequencies_hz": self.frequencies_hz.tolist()},
             "axles": axles,
             "stations": stations,
+            "static_correction": self.static_correction,
         }
+        if self.identification is not None:
+            out["identification"] = identification_summary(self.identification, self.axles, self.bridge_length_m,
+                                                            axles)
         out.update(self.extra)
         return out
+
+
+INERTIA_LABELS = {
+    "none": "not considered (conventional B-WIM)",
+    "full": "whole-bridge accelerations from the simulation (the paper's idealisation; no field installation has these)",
+    "sensors": "estimated from the named accelerometers by modal expansion",
+}
+
+
+def _listed(values: np.ndarray) -> list:
+    """Array → JSON list with null where there is no value (NaN)."""
+    return [None if not np.isfinite(v) else float(v) for v in np.asarray(values, dtype=float)]
+
+
+def identification_summary(ident, true_axles, length_m: float, axle_entries: list[dict]) -> dict:
+    """Add identified forces and errors to each axle entry; return the run's identification block.
+
+    ``true_axles`` may be None (measured data): then no errors are given.
+    """
+    from .metrics import axle_errors, cost323_class, error_percent
+
+    s = ident.settings
+    for i, ax in enumerate(ident.axles):
+        entry = axle_entries[i]
+        entry["identified_force"] = _listed(ax.identified_force_n)
+        if true_axles is not None:
+            t = true_axles[i]
+            full, trimmed = axle_errors(t.position_x_m, ax.identified_force_n, t.true_force_n, length_m,
+                                        s.trim_fraction)
+            entry["error_percent"] = full
+            entry["error_percent_trimmed"] = trimmed
+        if ax.static_weight_n is not None:
+            entry["static_weight"] = ax.static_weight_n
+            if true_axles is not None:
+                err = 100.0 * (ax.static_weight_n - true_axles[i].static_load_n) / true_axles[i].static_load_n
+                entry["static_weight_error_percent"] = err
+                entry["static_weight_cost323_class"] = cost323_class(err, "axle")
+    vehicles = []
+    for v, gross in sorted(ident.gross_weight_n.items()):
+        row = {"vehicle": v, "gross_weight": gross}
+        if true_axles is not None:
+            true_gross = sum(a.static_load_n for a in true_axles if a.vehicle == v)
+            err = 100.0 * (gross - true_gross) / true_gross
+            row.update(true_gross_weight=true_gross, error_percent=err, cost323_class=cost323_class(err, "gross"))
+        vehicles.append(row)
+    return {
+        "method": s.method, "response": s.response, "stations": list(s.stations), "inertia": s.inertia,
+        "inertia_source": INERTIA_LABELS.get(s.inertia, s.inertia), "accelerometers": list(s.accelerometers),
+        "influence": s.influence, "regularization": ident.regularization,
+        "noise": {"level": s.noise.level, "model": s.noise.model, "seed": s.noise.seed},
+        "trim_fraction": s.trim_fraction, "vehicles": vehicles,
+    }
 
 
 def write_json_atomic(data: dict, path: str | os.PathLike) -> Path:

@@ -1,0 +1,180 @@
+"""Reproduce the paper's Table 2 (and the data behind its figures) from the presets.
+
+Every row of the paper's Table 2 is a preset (:mod:`core.presets`), run for deflection and for
+strain, identified with the paper's method and with the project's best one (``"crossing"``). A
+single road realisation makes the no-inertia error in particular swing by a factor of three from
+seed to seed, so each row is the **mean over several road and noise seeds** (``seeds``); the
+per-seed values are kept. Simulations are shared between the rows that differ only in the
+identification (station, noise, inertia), and modes and influence surfaces are cached.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from core import presets
+from core.bridge.cache import modal_model
+from core.case import identify_simulated
+from core.influence import influence_surface, inertia_response
+from core.metrics import axle_errors
+from core.results import write_json_atomic
+from core.solver import simulate
+
+from .schemas import Case
+
+BEST_METHOD = "crossing"
+DEFAULT_SEEDS = (1, 2, 3, 4, 5)
+#: Extra rows (not in the paper): the baseline with the inertia term from three accelerometers.
+EXTRA_ROWS = {"baseline-sensors": ("baseline", {"identification.inertia": "sensors",
+                                                "identification.accelerometers": ["S1", "S2", "S4"]})}
+
+
+def _case_dict(name: str) -> dict:
+    if name in EXTRA_ROWS:
+        base, overrides = EXTRA_ROWS[name]
+        case = presets.preset(base)
+        for path, value in overrides.items():
+            presets.set_path(case, path, value)
+        return case
+    return presets.preset(name)
+
+
+def _seeded(case: dict, seed: int) -> dict:
+    case = copy.deepcopy(case)
+    case["road"]["seed"] = seed
+    case["identification"].setdefault("noise", {})["seed"] = seed
+    return case
+
+
+def _simulation_key(case: dict) -> str:
+    """Cases that differ only in ``identification`` share one simulation."""
+    return json.dumps({k: v for k, v in case.items() if k != "identification"}, sort_keys=True)
+
+
+def table2(seeds: Sequence[int] = DEFAULT_SEEDS, progress: Callable[[float], None] | None = None) -> dict:
+    """Run every row; returns ``{"rows": [...], "runtime_s": ..., ...}`` and the figure data."""
+    started = time.perf_counter()
+    names = presets.names() + list(EXTRA_ROWS)
+    sims: dict[str, tuple] = {}
+    rows, figures = [], {}
+    total = len(names) * len(seeds)
+    done = 0
+    for name in names:
+        per_row: dict[tuple, dict[str, list]] = {}
+        for seed in seeds:
+            case_dict = _seeded(_case_dict(name), seed)
+            key = _simulation_key(case_dict)
+            case = Case.model_validate(case_dict).to_core()
+            if key not in sims:
+                bridge = modal_model(case.bridge)
+                sims[key] = (bridge, simulate(bridge, case.vehicles, case.road, case.stations, case.settings))
+            bridge, sim = sims[key]
+            for response in ("deflection", "strain"):
+                for method in ("paper", BEST_METHOD):
+                    ident_settings = replace(case.identification, response=response, method=method)
+                    ident = identify_simulated(bridge, replace(case, identification=ident_settings), sim)
+                    for a, ax in enumerate(sim.axles):
+                        full, trimmed = axle_errors(ax.position_x_m, ident.axles[a].identified_force_n,
+                                                    ax.true_force_n, bridge.length_m)
+                        bucket = per_row.setdefault((response, a), {})
+                        bucket.setdefault(method, []).append(full)
+                        bucket.setdefault(method + "_trimmed", []).append(trimmed)
+                        if seed == seeds[0]:
+                            figures.setdefault(name, {}).setdefault(response, {"time": sim.time_s.tolist()})
+                            fig = figures[name][response]
+                            fig[f"axle{a}_true"] = ax.true_force_n.tolist()
+                            fig[f"axle{a}_static"] = ax.static_load_n
+                            fig[f"axle{a}_{method}"] = [None if not np.isfinite(v) else float(v)
+                                                        for v in ident.axles[a].identified_force_n]
+            done += 1
+            if progress is not None:
+                progress(done / total)
+        for (response, axle), vals in per_row.items():
+            rows.append({
+                "id": name, "response": response, "axle": axle,
+                "error_percent": float(np.mean(vals["paper"])),
+                "paper_percent": presets.paper_value(name, response, axle) if name in presets.names() else None,
+                "best_error_percent": float(np.mean(vals[BEST_METHOD])),
+                "best_method": BEST_METHOD,
+                "error_percent_trimmed": float(np.mean(vals["paper_trimmed"])),
+                "best_error_percent_trimmed": float(np.mean(vals[BEST_METHOD + "_trimmed"])),
+                "error_percent_per_seed": [float(v) for v in vals["paper"]],
+                "best_error_percent_per_seed": [float(v) for v in vals[BEST_METHOD]],
+            })
+    figures["_common"] = _common_figures(sims, seeds[0])
+    return {"rows": rows, "seeds": list(seeds), "runtime_s": time.perf_counter() - started,
+            "figures": figures}
+
+
+def _common_figures(sims, seed: int) -> dict:
+    """Figures 3–5: the road profile, the response decomposition and S5's influence surface."""
+    case_dict = _seeded(presets.preset("baseline"), seed)
+    bridge, sim = sims[_simulation_key(case_dict)]
+    case = Case.model_validate(case_dict).to_core()
+    s5 = next(s for s in case.stations if s.name == "S5")
+    x = np.linspace(presets.APPROACH_M, bridge.length_m, 600)
+    total = sim.stations["S5"].deflection_m
+    inertia = inertia_response(bridge, s5, sim.modal_acceleration)
+    return {
+        "road_profile": {"x": x.tolist(), "elevation": sim.road.elevation(x).tolist()},
+        "decomposition_S5_deflection": {"time": sim.time_s.tolist(), "total": total.tolist(),
+                                        "inertia": inertia.tolist(), "interaction": (total - inertia).tolist()},
+        "influence_surface_S5_deflection": influence_surface(bridge, s5).on_grid(49, 33),
+    }
+
+
+def write_outputs(result: dict, out_dir: str | Path) -> list[Path]:
+    """``table2.json``, ``table2.csv``, ``table2.md`` and ``figures.json`` in ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = result["figures"]
+    summary = {k: v for k, v in result.items() if k != "figures"}
+    paths = [write_json_atomic(summary, out / "table2.json"), write_json_atomic(figures, out / "figures.json")]
+    cols = ["id", "response", "axle", "error_percent", "paper_percent", "best_error_percent", "best_method",
+            "error_percent_trimmed", "best_error_percent_trimmed"]
+    tmp = out / ".table2.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in result["rows"]:
+            w.writerow([r[c] if not isinstance(r[c], float) else f"{r[c]:.4f}" for c in cols])
+    tmp.replace(out / "table2.csv")
+    paths.append(out / "table2.csv")
+    md = out / "table2.md"
+    md.write_text(table2_markdown(result))
+    paths.append(md)
+    return paths
+
+
+def table2_markdown(result: dict) -> str:
+    seeds = result["seeds"]
+    lines = [
+        "# Table 2, reproduced",
+        "",
+        f"Identification error (eq. 28, %, whole time on the bridge), mean over road/noise seeds {seeds}. "
+        "'paper' is the paper's method (per-step Tikhonov, λ by GCV); 'best' is the whole-crossing method. "
+        "Inertia 'full' uses the simulation's whole-bridge accelerations (the paper's idealisation).",
+        "",
+        "| Case | Axle | Deflection: paper's value | ours, paper's method | ours, best | Strain: paper's value | ours, paper's method | ours, best |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    by = {(r["id"], r["axle"], r["response"]): r for r in result["rows"]}
+    seen = []
+    for r in result["rows"]:
+        if (r["id"], r["axle"]) not in seen:
+            seen.append((r["id"], r["axle"]))
+    fmt = lambda v: "–" if v is None else f"{v:.2f}"  # noqa: E731
+    for name, axle in seen:
+        d, s = by[(name, axle, "deflection")], by[(name, axle, "strain")]
+        lines.append(f"| {name} | {axle} | {fmt(d['paper_percent'])} | {fmt(d['error_percent'])} | "
+                     f"{fmt(d['best_error_percent'])} | {fmt(s['paper_percent'])} | {fmt(s['error_percent'])} | "
+                     f"{fmt(s['best_error_percent'])} |")
+    lines += ["", f"Runtime: {result['runtime_s']:.2f} s.", ""]
+    return "\n".join(lines)
