@@ -332,7 +332,7 @@ def build_problem(bridge: ModalModel, stations: Sequence[Station], meas: Measure
         x = np.asarray(path.position_x_m, dtype=float)
         if x.size != n_t:
             raise CaseError("identification", f"axle {a}: path has {x.size} samples, the records {n_t}")
-        on[:, a] = (x >= 0.0) & (x <= bridge.length_m)
+        on[:, a] = (x > 0.0) & (x < bridge.length_m)  # over a support the span feels nothing
         xs = x[on[:, a]]
         for y in path.wheel_y_m:
             ys = np.full(xs.size, float(y))

@@ -96,14 +96,14 @@ def write_records(records: Records, path: str | Path) -> Path:
     """Write a measurements CSV atomically (full precision)."""
     from .bridge.imported import atomic_write
 
-    def write(fh):
+    def write(fh):  # a binary file handle
         keys = list(records.channels)
-        fh.write("# axleload measurements/1: time in s; deflection m (down +), strain (tension +), "
-                 "acceleration m/s2 (down +)\n")
-        fh.write(",".join(["time [s]"] + [f"{s}.{c} [{CHANNELS[c]}]" for s, c in keys]) + "\n")
+        lines = ["# axleload measurements/1: time in s; deflection m (down +), strain (tension +), "
+                 "acceleration m/s2 (down +)",
+                 ",".join(["time [s]"] + [f"{s}.{c} [{CHANNELS[c]}]" for s, c in keys])]
         cols = [records.time_s] + [records.channels[k] for k in keys]
-        for row in zip(*cols):
-            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+        lines += [",".join(repr(float(v)) for v in row) for row in zip(*cols)]
+        fh.write(("\n".join(lines) + "\n").encode())
 
     return atomic_write(path, write)
 

@@ -22,9 +22,13 @@ def error_percent(identified, true, mask) -> float:
 
 def axle_errors(position_x_m, identified, true, length_m: float, trim_fraction: float = 0.1) -> tuple[float, float]:
     """Error over the whole time the axle is on the bridge, and with the first and last
-    ``trim_fraction`` of the span excluded (the paper's conclusion 5); both in %."""
+    ``trim_fraction`` of the span excluded (the paper's conclusion 5); both in %.
+
+    "On the bridge" is ``0 < x < L``: an axle right over a support loads the support, not the span,
+    and no response can see it.
+    """
     x = np.asarray(position_x_m, dtype=float)
-    on = (x >= 0.0) & (x <= length_m)
+    on = (x > 0.0) & (x < length_m)
     inner = (x >= trim_fraction * length_m) & (x <= (1.0 - trim_fraction) * length_m)
     return error_percent(identified, true, on), error_percent(identified, true, inner)
 
