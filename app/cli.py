@@ -38,7 +38,7 @@ def format_validation_error(err: ValidationError) -> str:
                "sdof", "quarter_car", "half_car", "truck", "function-after[_check()]"})]
         msg = e["msg"].removeprefix("Value error, ")
         # Cross-field checks say which field they concern as "name: ..."; fold it into the path.
-        match = re.match(r"^([a-z_][a-z0-9_]*): (.*)$", msg, flags=re.S)
+        match = re.match(r"^([a-z_][a-z0-9_.]*): (.*)$", msg, flags=re.S)
         if match:
             loc = [*loc, match.group(1)]
             msg = match.group(2)

@@ -365,8 +365,8 @@ class Case(_Model):
             for field_name in ("stations", "accelerometers"):
                 unknown = [n for n in getattr(self.identification, field_name) if n not in names]
                 if unknown:
-                    raise ValueError(f"identification: {field_name} {unknown} are not among the case's stations "
-                                     f"{names}")
+                    raise ValueError(f"identification.{field_name}: {unknown} are not among the case's "
+                                     f"stations {names}")
         return self
 
     def to_core(self) -> CoreCase:

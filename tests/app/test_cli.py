@@ -91,3 +91,66 @@ def test_modal_file_relative_to_case(tmp_path):
     out = tmp_path / "res.json"
     assert main(["run", str(write_case(tmp_path, case)), "-o", str(out)]) == 0
     assert json.loads(out.read_text())["stations"]["m"]["deflection"]
+
+
+def test_run_with_identification_block(tmp_path):
+    case = small_case()
+    case["vehicles"][0]["start_position"] = -5.0
+    case["identification"] = {"response": "deflection", "stations": ["S5"], "method": "crossing",
+                              "noise": {"level": 0.05, "seed": 3}}
+    out = tmp_path / "res.json"
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(out)]) == 0
+    res = json.loads(out.read_text())
+    (axle,) = res["axles"]
+    ident = axle["identified_force"]
+    assert len(ident) == len(res["time"])
+    assert ident[0] is None  # on the approach: nothing to identify
+    assert 0 < axle["error_percent"] < 5 and 0 < axle["error_percent_trimmed"] < axle["error_percent"] + 1
+    assert abs(axle["static_weight_error_percent"]) < 2
+    block = res["identification"]
+    assert block["method"] == "crossing" and "idealisation" in block["inertia_source"]
+    assert block["vehicles"][0]["cost323_class"] == "A(5)"
+
+
+def test_under_determined_identification_is_refused(tmp_path, capsys):
+    case = small_case()
+    case["vehicles"].append(dict(case["vehicles"][0], start_position=-3.0, lateral_position=6.0))
+    case["identification"] = {"stations": ["S5"]}
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(tmp_path / "r.json")]) == 2
+    err = capsys.readouterr().err
+    assert "identification.stations" in err and "under-determined" in err
+
+
+def test_identification_names_unknown_stations(tmp_path, capsys):
+    case = small_case()
+    case["identification"] = {"stations": ["S9"]}
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(tmp_path / "r.json")]) == 2
+    assert "identification.stations" in capsys.readouterr().err
+
+
+def test_identify_from_csv_command(tmp_path, capsys):
+    from core.identification import IdentificationSettings, NoiseSpec
+    from core.measurements import records_from_simulation, write_records
+    from app.cli import load_case_file
+    from core import run_case
+
+    case = small_case()
+    case["vehicles"][0]["start_position"] = -5.0
+    case_path = write_case(tmp_path, case)
+    res = run_case(load_case_file(case_path).to_core())
+    settings = IdentificationSettings(stations=("S5",), accelerometers=("S1", "S2", "S4"),
+                                      noise=NoiseSpec(level=0.05, seed=1))
+    csv_path = write_records(records_from_simulation(res, settings), tmp_path / "measured.csv")
+    case["identification"] = {"stations": ["S5"], "method": "moses", "inertia": "none"}
+    ident_case = write_case(tmp_path, case, "ident.json")
+    out = tmp_path / "ident_result.json"
+    assert main(["identify", str(ident_case), "--measurements", str(csv_path), "-o", str(out)]) == 0
+    data = json.loads(out.read_text())
+    weight = data["axles"][0]["static_weight"]
+    assert weight == pytest.approx(5000 * 9.81, rel=0.05)
+    assert "true_force" not in data["axles"][0]
+    # 'full' inertia is impossible with measured data: refused, naming the field.
+    case["identification"] = {"stations": ["S5"], "inertia": "full"}
+    bad = write_case(tmp_path, case, "bad.json")
+    assert main(["identify", str(bad), "--measurements", str(csv_path), "-o", str(tmp_path / "x.json")]) == 2
+    assert "identification.inertia" in capsys.readouterr().err
