@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -c "from core import _kernels; _kernels.warm_up()"  # compile the step loops once
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -10,7 +10,9 @@ import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -101,6 +103,36 @@ def bench_axles(bridge, repeats=10):
     return rows
 
 
+def bench_reproduce(repeats=3):
+    """``axleload reproduce table2`` in a fresh process with an empty modes cache (cold)."""
+    times, inner = [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp:
+            env = dict(os.environ, AXLELOAD_CACHE_DIR=str(Path(tmp) / "cache"))
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "app.cli", "reproduce", "table2", "-o", str(Path(tmp) / "out")],
+                           cwd=ROOT, env=env, check=True, capture_output=True)
+            times.append(time.perf_counter() - t0)
+            inner.append(json.loads((Path(tmp) / "out" / "table2.json").read_text())["runtime_s"])
+    return statistics.median(times), statistics.median(inner)
+
+
+def bench_identification(bridge, repeats=20):
+    """Identification alone on the paper case (deflection at S5, inertia full), per method."""
+    from core.identification import IdentificationSettings, axle_paths, identify, measurements_from_simulation
+
+    vehicle = SDOFVehicle(**PAPER_VEHICLE, start_position_m=-10.0)
+    res = simulate(bridge, [vehicle], ROAD, STATIONS, SolverSettings())
+    out = {}
+    for method in ("paper", "moses", "crossing"):
+        s = IdentificationSettings(stations=("S5",), method=method)
+        meas = measurements_from_simulation(res, s)
+        paths = axle_paths(res, [vehicle])
+        identify(bridge, STATIONS, meas, paths, s)
+        out[method] = median_time(lambda: identify(bridge, STATIONS, meas, paths, s), repeats)
+    return out
+
+
 def main() -> int:
     clear_memory_cache()
     modal_s = bench_modal_analysis()
@@ -109,7 +141,12 @@ def main() -> int:
     steps = bench_steps(bridge)
     modes = bench_modes()
     axles = bench_axles(bridge)
+    ident = bench_identification(bridge)
+    reproduce_wall, reproduce_inner = bench_reproduce()
     results = {
+        "identification_s": ident,
+        "reproduce_table2_cold_wall_s": reproduce_wall,
+        "reproduce_table2_runtime_s": reproduce_inner,
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
         "modal_analysis_48x32_20_modes_s": modal_s,
         "paper_case_simulation_s": paper_s,
@@ -144,6 +181,13 @@ def write_table(res: dict) -> None:
         f"| Growth with steps (exponent of time ∝ size^k) | linear (k ≈ 1) | k = {g['steps']['exponent']:.2f} |",
         f"| Growth with modes (RK4, dt = 0.2 ms) | linear | k = {g['modes']['exponent']:.2f} |",
         f"| Growth with axles (one truck, 1.2 s crossing) | linear | k = {g['axles']['exponent']:.2f} |",
+        f"| `axleload reproduce table2`, new process, empty modes cache (5 seeds × 16 rows × 2 responses × 2 methods) | ≤ 10 s | {res['reproduce_table2_cold_wall_s']:.2f} s (of which the table itself {res['reproduce_table2_runtime_s']:.2f} s) |",
+        *[f"| Identification, paper case, method '{m}' (2201 steps) | – | {t * 1e3:.1f} ms |"
+          for m, t in res["identification_s"].items()],
+        "",
+        "The compiled step loops are built once at install time (`make` runs `core._kernels.warm_up()`,",
+        "about 11 s) and cached on disk by numba; 'cold' above means a new process and an empty modes",
+        "cache, with that compilation already done.",
         "",
         "Fixed costs (mode-shape evaluation, road generation, result assembly) pull the exponents",
         "below 1 at small sizes; the rows show the raw times.",

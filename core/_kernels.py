@@ -268,3 +268,27 @@ def newmark_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, r, rd, A, kc, cc, 
         _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], sep, omega2, c2, phi,
                 vdphi, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, P[step + 1], fv)
         released[step + 1, :] = sep
+
+
+def warm_up() -> None:
+    """Compile (and cache on disk) every kernel by running it on a one-mode, one-contact problem.
+
+    Run once at install time so the first simulation does not pay the compilation (~10 s).
+    """
+    n_sub, n_c, n_m, n_v, n_t = 5, 1, 1, 1, 3
+    omega2, c2 = np.ones(n_m), np.zeros(n_m)
+    phi, vdphi = np.zeros((n_sub, n_c, n_m)), np.zeros((n_sub, n_c, n_m))
+    r, rd = np.zeros((n_sub, n_c)), np.zeros((n_sub, n_c))
+    A = np.ones((n_c, n_v))
+    kc, cc, pst = np.ones(n_c), np.zeros(n_c), np.ones(n_c)
+    mv, minv, cv, kv = np.eye(n_v), np.eye(n_v), np.zeros((n_v, n_v)), np.zeros((n_v, n_v))
+
+    def state():
+        return (np.zeros((n_t, n_m)), np.zeros((n_t, n_m)), np.zeros((n_t, n_m)), np.zeros((n_t, n_v)),
+                np.zeros((n_t, n_v)), np.zeros((n_t, n_v)), np.zeros((n_t, n_c)), np.zeros((n_t, n_c), dtype=bool))
+
+    args = (omega2, c2, phi, vdphi, r, rd, A, kc, cc, pst)
+    s = state()
+    initial_accelerations(*args, minv, cv, kv, *s)
+    rk4_steps(0, 2, 0.01, *args, minv, cv, kv, True, *s)
+    newmark_steps(0, 2, 0.01, *args, mv, minv, cv, kv, True, *state())
