@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.integrate
 import scipy.linalg
+import scipy.ndimage
 import scipy.signal
 import scipy.sparse as sp
 
@@ -537,6 +538,21 @@ def noise_std(records: np.ndarray) -> np.ndarray:
     return 1.4826 * mad / np.sqrt(6.0)
 
 
+def local_noise_std(records: np.ndarray, window: int = 101) -> np.ndarray:
+    """Noise level per sample and channel, (n_t, n_channels): :func:`noise_std` in a sliding window.
+
+    Noise that scales with the signal (the "proportional" model, or a sensor whose error grows
+    with its reading) is then weighted correctly; for uniform noise it equals the global value
+    up to sampling scatter.
+    """
+    d2 = np.diff(records, n=2, axis=0)
+    d2 = np.concatenate([d2[:1], d2, d2[-1:]], axis=0)  # back to n_t rows
+    size = min(window, d2.shape[0] | 1)
+    local = scipy.ndimage.median_filter(np.abs(d2), size=(size, 1), mode="nearest")
+    # For zero-mean Gaussian d2, median |d2| = 0.6745 σ_d2 and σ_d2 = √6 σ.
+    return local / (0.6745 * np.sqrt(6.0))
+
+
 def _force_spread(problem: _Problem, weights: np.ndarray) -> float:
     """Spread of the dynamic loads about the static prior, from a per-step solution mid-span.
 
@@ -566,9 +582,9 @@ NOISE_FLOOR = 1e-2
 
 def _crossing(problem: _Problem, weights: np.ndarray, reg, probes_n: int = 12):
     """Whole-crossing solution in units of the reference load; returns (F, α)."""
-    sigma = np.maximum(noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0))
+    sigma = np.maximum(local_noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0)[None, :])
     # Rows weighted by each channel's noise: the residual of the true loads is then ≈ unit white noise.
-    weighted = _Problem(H=problem.H / sigma[None, :, None], R=problem.R / sigma[None, :], on=problem.on,
+    weighted = _Problem(H=problem.H / sigma[:, :, None], R=problem.R / sigma, on=problem.on,
                         h_scale=problem.h_scale)
     sys_ = _crossing_system(weighted, weights)
     beta = PRIOR_SCALE / _force_spread(problem, weights) ** 2  # Gaussian prior N(W, spread²) on every load

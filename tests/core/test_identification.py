@@ -135,6 +135,15 @@ def test_crossing_rules_beat_the_paper_method_under_noise(slab, baseline_run):
         assert best < 0.5 * paper, rule
 
 
+def test_crossing_weights_proportional_noise_locally(slab, baseline_run):
+    """Noise that scales with the record is weighted per sample, not by one global level."""
+    v, res = baseline_run
+    noise = NoiseSpec(level=0.1, model="proportional", seed=5)
+    paper = run_identification(slab, [v], res, stations=("S5",), method="paper", noise=noise)[1][0]
+    best = run_identification(slab, [v], res, stations=("S5",), method="crossing", noise=noise)[1][0]
+    assert best < 0.4 * paper
+
+
 def test_under_determined_is_refused(slab):
     vs = [sdof(y=1.0, start=0.0), sdof(y=6.0, start=-4.0)]
     res = simulate(slab, vs, None, STATIONS, SolverSettings())
