@@ -294,11 +294,13 @@ class Solver(_Model):
     strain_formula: Literal["exact", "three_node"] = Field(
         "exact", description="'exact': from the model's curvature; 'three_node': the paper's eq. 22")
     loss_of_contact: bool = Field(True, description="Release a wheel whose force would turn negative")
+    static_correction: bool = Field(
+        True, description="Add the static response of the truncated modes to station records (plate, beam)")
 
     def to_core(self) -> SolverSettings:
         return SolverSettings(time_step_s=self.time_step, integrator=self.integrator,
                               free_vibration_s=self.free_vibration_time, strain_formula=self.strain_formula,
-                              loss_of_contact=self.loss_of_contact)
+                              loss_of_contact=self.loss_of_contact, static_correction=self.static_correction)
 
 
 class Noise(_Model):
