@@ -21,6 +21,9 @@ from core.errors import CaseError
 from core.results import write_json_atomic
 
 EXIT_BAD_INPUT = 2
+DESCRIPTION = ("axleload: simulate vehicles crossing a bridge and identify the axle loads from the "
+               "bridge's response. Bad input is reported one line per problem, naming the field, with "
+               "exit status 2; nothing is written then.")
 
 
 class InputError(Exception):
@@ -86,7 +89,8 @@ def _summary(result, elapsed_s: float, output) -> str:
              "bridge frequencies (Hz): " + ", ".join(f"{f:.2f}" for f in result.frequencies_hz[:6])
              + (" …" if result.frequencies_hz.size > 6 else "")]
     for ax in result.axles:
-        on = ax.on_bridge(result.bridge_length_m)
+        # On the span as identification and the metrics count it: over a support the span feels nothing.
+        on = (ax.position_x_m > 0.0) & (ax.position_x_m < result.bridge_length_m)
         f = ax.true_force_n[on] if on.any() else ax.true_force_n
         lines.append(f"vehicle {ax.vehicle} axle {ax.axle}: static {ax.static_load_n / 1e3:.2f} kN, "
                      f"on the bridge {f.min() / 1e3:.2f}..{f.max() / 1e3:.2f} kN")
@@ -148,7 +152,7 @@ def _progress_bar(label: str):
 
 def _cmd_identify(args) -> int:
     from core.bridge.cache import modal_model
-    from core.measurements import identify_records, measured_result_dict, read_records
+    from core.measurements import identify_case_records, measured_result_dict, read_records
 
     case = load_case_file(args.case)
     if case.identification is None:
@@ -156,8 +160,7 @@ def _cmd_identify(args) -> int:
     core_case = case.to_core()
     records = read_records(args.measurements)
     bridge = modal_model(core_case.bridge)
-    ident, paths = identify_records(bridge, core_case.stations, core_case.vehicles, records,
-                                    core_case.identification)
+    ident, paths = identify_case_records(bridge, core_case, records)
     out = measured_result_dict(bridge, records, ident, paths, core_case.vehicles)
     write_json_atomic(out, args.output)
     for entry in out["axles"]:
@@ -171,7 +174,7 @@ def _cmd_identify(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="axleload", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="axleload", description=DESCRIPTION)
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="simulate a case file and write the result JSON")
@@ -207,12 +210,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        _report(str(exc))
     except CaseError as exc:
-        print(f"error: {exc.field}: {exc.message}", file=sys.stderr)
+        _report(f"{exc.field}: {exc.message}")
     except OSError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        _report(str(exc))
     return EXIT_BAD_INPUT
+
+
+def _report(text: str) -> None:
+    """Print an error on stderr, every line (one per problem) starting with ``error: ``."""
+    for line in text.splitlines() or [""]:
+        print(f"error: {line}", file=sys.stderr)
 
 
 if __name__ == "__main__":  # pragma: no cover

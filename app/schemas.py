@@ -328,8 +328,9 @@ class Identification(_Model):
     regularization: Annotated[float, Field(ge=0)] | Literal["auto", "gcv", "lcurve"] = Field(
         "auto", description="Dimensionless weight ≥ 0, or 'gcv' / 'lcurve' / 'auto' (= GCV)")
     noise: Noise = Noise()
-    influence: Literal["static", "modal"] = Field(
-        "static", description="Influence surfaces from the static stiffness (the paper's) or the truncated modes")
+    influence: Literal["auto", "static", "modal"] = Field(
+        "auto", description="Influence surfaces from the static stiffness (the paper's) or the truncated modes; "
+                            "'auto': static for plate and beam, modal for imported modes")
     include_damping: bool | None = Field(
         None, description="Also subtract the bridge's damping-force response (default: no for 'paper', "
                           "yes for the other methods when an inertia term is used)")
@@ -348,6 +349,15 @@ class Identification(_Model):
             influence=self.influence, include_damping=self.include_damping, trim_fraction=self.trim_fraction)
 
 
+def _deck_extent(bridge) -> tuple[float, float] | None:
+    """(length, width) of the deck when the case file states it (beam, plate); None for modal files."""
+    if isinstance(bridge, PlateBridge):
+        return bridge.length, bridge.width
+    if isinstance(bridge, BeamBridge):
+        return bridge.length, 0.0
+    return None
+
+
 class Case(_Model):
     """One crossing: a bridge, vehicles, the road, where to measure, and how to solve."""
 
@@ -363,12 +373,27 @@ class Case(_Model):
         names = [s.name for s in self.stations]
         if len(set(names)) != len(names):
             raise ValueError("stations: station names must be unique")
+        extent = _deck_extent(self.bridge)
+        if extent is not None:
+            length, width = extent
+            for i, st in enumerate(self.stations):
+                if not (0.0 <= st.x <= length) or (width > 0 and not 0.0 <= st.y <= width):
+                    raise ValueError(f"stations.{i}: station {st.name!r} at ({st.x:g}, {st.y:g}) m is off the deck "
+                                     f"(0 ≤ x ≤ {length:g}" + (f", 0 ≤ y ≤ {width:g})" if width > 0 else ")"))
         if self.identification is not None:
             for field_name in ("stations", "accelerometers"):
                 unknown = [n for n in getattr(self.identification, field_name) if n not in names]
                 if unknown:
                     raise ValueError(f"identification.{field_name}: {unknown} are not among the case's "
                                      f"stations {names}")
+            if extent is not None and self.identification.method != "moses":
+                from core.identification import max_axles_on_bridge
+
+                most = max_axles_on_bridge([v.to_core() for v in self.vehicles], extent[0], self.solver.time_step)
+                if most > len(self.identification.stations):
+                    raise ValueError(f"identification.stations: under-determined: up to {most} axles are on the "
+                                     f"bridge at once but only {len(self.identification.stations)} station(s) "
+                                     "measure; use at least as many stations, or method 'moses'")
         return self
 
     def to_core(self) -> CoreCase:
@@ -376,3 +401,14 @@ class Case(_Model):
                         road=self.road.to_core(), stations=tuple(s.to_core() for s in self.stations),
                         settings=self.solver.to_core(),
                         identification=None if self.identification is None else self.identification.to_core())
+
+
+class Sweep(_Model):
+    """A base case and a grid of values for dotted paths in it: one job over every combination."""
+
+    base: Case
+    grid: dict[str, Annotated[list, Field(min_length=1)]] = Field(
+        min_length=1, description="Dotted path → values, e.g. {\"vehicles.0.speed\": [5, 10, 15, 20]}; "
+                                  "the cases are the Cartesian product")
+    seeds: list[Annotated[int, Field(ge=0)]] | None = Field(
+        None, description="Monte Carlo: every grid point is run once per seed (road and noise seeds)")

@@ -47,7 +47,7 @@ import scipy.sparse as sp
 from .bridge.base import ModalModel
 from .errors import CaseError
 from .influence import damping_response, inertia_response, influence_surface
-from .solver import Station
+from .solver import Station, supports_static_correction
 
 log = logging.getLogger(__name__)
 
@@ -90,8 +90,9 @@ class IdentificationSettings:
     regularization : float or {"auto", "gcv", "lcurve"}
         A dimensionless weight, or a rule to choose it ("auto" = GCV, generalised cross-validation).
     noise : NoiseSpec
-    influence : {"static", "modal"}
-        Influence surfaces from the model's static stiffness (the paper's) or its truncated modes.
+    influence : {"auto", "static", "modal"}
+        Influence surfaces from the model's static stiffness (the paper's) or its truncated modes;
+        "auto": static where the model has a stiffness (plate, beam), modal for imported modes.
     include_damping : bool or None
         Also subtract the response to the bridge's modal damping forces. None: the paper's choice
         for ``"paper"`` (no: its eq. 23 neglects damping), yes for the other methods whenever an
@@ -111,7 +112,7 @@ class IdentificationSettings:
     accelerometers: tuple[str, ...] = ()
     regularization: float | str = "auto"
     noise: NoiseSpec = NoiseSpec()
-    influence: str = "static"
+    influence: str = "auto"
     include_damping: bool | None = None
     trim_fraction: float = 0.1
     strain_formula: str = "exact"
@@ -325,7 +326,13 @@ def build_problem(bridge: ModalModel, stations: Sequence[Station], meas: Measure
     damping = settings.include_damping
     if damping is None:
         damping = settings.method != "paper" and settings.inertia != "none"
-    surfaces = [influence_surface(bridge, st, response=settings.response, method=settings.influence,
+    method = settings.influence
+    if method == "auto":
+        method = "static" if supports_static_correction(bridge) else "modal"
+    elif method == "static" and not supports_static_correction(bridge):
+        raise CaseError("identification.influence", "'static' needs the bridge's stiffness, which imported modes "
+                        "do not have; use 'modal' or 'auto'")
+    surfaces = [influence_surface(bridge, st, response=settings.response, method=method,
                                   strain_formula=settings.strain_formula) for st in stations]
     H = np.zeros((n_t, n_s, n_a))
     on = np.zeros((n_t, n_a), dtype=bool)
@@ -343,6 +350,22 @@ def build_problem(bridge: ModalModel, stations: Sequence[Station], meas: Measure
     R = R - _bridge_part(bridge, stations, meas, settings, damping, all_stations or stations)
     h_scale = float(np.max(np.abs(H))) or 1.0
     return _Problem(H=H / h_scale, R=R / h_scale, on=on, h_scale=h_scale)
+
+
+def max_axles_on_bridge(vehicles, length_m: float, time_step_s: float) -> int:
+    """Most axles on the span (0 < x < L) at any one time step of a crossing (kinematics only)."""
+    from .solver import crossing_duration_s
+
+    models = [v.linear_model() for v in vehicles]
+    duration = crossing_duration_s(length_m, vehicles, models)
+    t = np.arange(0.0, duration + time_step_s, time_step_s)
+    count = np.zeros(t.size, dtype=int)
+    for veh, mod in zip(vehicles, models):
+        front = veh.front_position_m(t)
+        for off in mod.axle_offsets_m:
+            x = front - off
+            count += (x > 0.0) & (x < length_m)
+    return int(count.max()) if count.size else 0
 
 
 def _check_determined(problem: _Problem, stations, time_s) -> None:

@@ -1,0 +1,63 @@
+"""Bridge modes and influence surfaces on a grid, for plotting (cached)."""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel, Field
+
+from core.bridge.cache import modal_model
+from core.influence import influence_surface
+from core.solver import Station
+
+from ..deps import SettingsDep
+from ..schemas import Bridge, StationSpec
+
+router = APIRouter(prefix="/api/bridges", tags=["bridges"])
+
+
+class Grid(BaseModel):
+    nx: int = Field(49, ge=2, le=401, description="Grid points along x")
+    ny: int = Field(33, ge=1, le=401, description="Grid points along y")
+
+
+class ModesRequest(BaseModel):
+    bridge: Bridge
+    grid: Grid = Grid()
+
+
+class InfluenceRequest(BaseModel):
+    bridge: Bridge
+    station: StationSpec
+    response: Literal["deflection", "strain"] = "deflection"
+    method: Literal["static", "modal"] = "static"
+    grid: Grid = Grid()
+
+
+def _axes(model, grid: Grid):
+    x = np.linspace(0.0, model.length_m, grid.nx)
+    y = np.linspace(0.0, model.width_m, grid.ny) if model.width_m > 0 else np.zeros(1)
+    return x, y
+
+
+@router.post("/modes", summary="Natural frequencies and mode shapes on a grid")
+def modes(req: ModesRequest, settings: SettingsDep) -> dict:
+    model = modal_model(req.bridge.to_core(), cache_dir=settings.cache_dir)
+    x, y = _axes(model, req.grid)
+    X, Y = np.meshgrid(x, y)
+    shapes = model.shapes(X.ravel(), Y.ravel()).T.reshape(model.n_modes, y.size, x.size)
+    return {"frequencies_hz": np.asarray(model.frequencies_hz).tolist(), "x": x.tolist(), "y": y.tolist(),
+            "shapes": shapes.tolist(), "units": "m per unit modal coordinate (mass-normalised, downward)"}
+
+
+@router.post("/influence", summary="Influence surface of a station on a grid")
+def influence(req: InfluenceRequest, settings: SettingsDep) -> dict:
+    model = modal_model(req.bridge.to_core(), cache_dir=settings.cache_dir)
+    st = req.station.to_core()
+    try:
+        surface = influence_surface(model, Station(st.name, st.x_m, st.y_m), response=req.response,
+                                    method=req.method)
+    except ValueError as exc:  # station off the deck, strain without a bottom fibre, static on imported modes
+        raise HTTPException(422, [{"loc": ["body", "station"], "msg": str(exc), "type": "value_error"}]) from None
+    return surface.on_grid(req.grid.nx, req.grid.ny)

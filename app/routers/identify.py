@@ -1,0 +1,46 @@
+"""Identification from measured records: a case file plus a measurements CSV."""
+from __future__ import annotations
+
+import io
+import json
+
+from fastapi import APIRouter, File, Form, HTTPException, Response, UploadFile
+from fastapi.exceptions import RequestValidationError
+from pydantic import ValidationError
+
+from core.errors import CaseError
+from core.measurements import read_records
+
+from ..api_models import Job
+from ..deps import ServiceDep, SettingsDep
+from ..schemas import Case
+from .jobs import _created
+
+router = APIRouter(prefix="/api", tags=["identify"])
+
+
+@router.post("/identify", response_model=Job, status_code=201,
+             summary="Identify axle loads from measured records (multipart: case JSON text + measurements CSV)")
+async def identify(service: ServiceDep, settings: SettingsDep, response: Response,
+                   case: str = Form(description="The case file (JSON text) with an identification block"),
+                   measurements: UploadFile = File(description="Measurements CSV (docs/measurements-format.md)")):
+    try:
+        case_model = Case.model_validate(json.loads(case))
+    except json.JSONDecodeError as exc:
+        raise RequestValidationError([{"loc": ("body", "case"), "msg": f"not valid JSON: {exc.msg}",
+                                       "type": "json_invalid"}]) from None
+    except ValidationError as exc:
+        raise RequestValidationError([{**e, "loc": ("body", "case", *e["loc"])} for e in exc.errors()]) from None
+    raw = await measurements.read(settings.max_upload_bytes + 1)
+    if len(raw) > settings.max_upload_bytes:
+        raise HTTPException(413, f"measurements: larger than {settings.max_upload_bytes} bytes")
+    try:
+        text = raw.decode("utf-8-sig")
+        read_records(io.StringIO(text))  # refuse a bad file now, not in the job
+    except UnicodeDecodeError:
+        raise RequestValidationError([{"loc": ("body", "measurements"), "msg": "not UTF-8 text",
+                                       "type": "value_error"}]) from None
+    except CaseError as exc:
+        raise RequestValidationError([{"loc": ("body", "measurements"), "msg": exc.message,
+                                       "type": "value_error"}]) from None
+    return _created(service.submit_identify(case_model, text), response)

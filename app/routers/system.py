@@ -1,0 +1,29 @@
+"""Health and presets."""
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException
+
+from core import __version__, presets
+
+from ..api_models import Health, PresetInfo
+from ..deps import SettingsDep
+
+router = APIRouter(prefix="/api", tags=["system"])
+
+
+@router.get("/health", response_model=Health)
+def health(settings: SettingsDep) -> Health:
+    return Health(version=__version__, executor=settings.executor)
+
+
+@router.get("/presets", response_model=list[PresetInfo])
+def list_presets() -> list[PresetInfo]:
+    return [PresetInfo(name=n, description=presets.describe(n), href=f"/api/presets/{n}") for n in presets.names()]
+
+
+@router.get("/presets/{name}")
+def get_preset(name: str) -> dict:
+    """A preset as a case file (the paper's case studies)."""
+    if name not in presets.names():
+        raise HTTPException(404, f"unknown preset {name!r}")
+    return presets.preset(name)

@@ -1,0 +1,257 @@
+"""The job service: the one place that turns requests into jobs, runs them and serves their results.
+
+Routes and the CLI call this; it calls the engine only through :mod:`app.tasks`. A job's life:
+``accepted`` (stored) → ``running`` (a worker picked it up) → ``successful`` | ``failed`` (the error
+text kept) | ``dismissed`` (cancelled by DELETE). Parameters are stored with the job, so it can be
+rerun; results live under ``<data_dir>/jobs/<id>/``.
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import logging
+import shutil
+import threading
+import traceback
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from core import presets
+from core.results import write_json_atomic
+
+from . import tasks
+from .runner import Runner, make_runner
+from .schemas import Case, Sweep
+from .settings import Settings
+from .store import JobRecord, JobStore
+
+log = logging.getLogger(__name__)
+
+SWEEP_SCHEMA = "axleload.sweep/1"
+
+
+class InputError(ValueError):
+    """A request that is well-formed JSON but cannot be run; ``field`` names the offending part."""
+
+    def __init__(self, field: str, message: str):
+        self.field, self.message = field, message
+        super().__init__(f"{field}: {message}")
+
+
+def _error_text(exc: BaseException) -> str:
+    from core.errors import CaseError
+
+    if isinstance(exc, CaseError):
+        return f"{exc.field}: {exc.message}"
+    if isinstance(exc, (ValueError, ValidationError)):
+        return str(exc)
+    return "".join(traceback.format_exception_only(type(exc), exc)).strip()
+
+
+class JobService:
+    """Submit, watch, cancel and read jobs."""
+
+    def __init__(self, settings: Settings, store: JobStore | None = None, runner: Runner | None = None):
+        settings.prepare()
+        self.settings = settings
+        self.store = store or JobStore(settings.resolved_database_url)
+        interrupted = self.store.interrupt_unfinished()
+        if interrupted:
+            log.warning("%d job(s) from a previous run were interrupted and marked failed", interrupted)
+        self.runner = runner or make_runner(settings)
+        self._futures: dict[str, object] = {}
+        self._lock = threading.Lock()
+
+    def close(self) -> None:
+        self.runner.shutdown()
+        self.store.dispose()
+
+    # -- paths ----------------------------------------------------------------------------------
+    def job_dir(self, job_id: str) -> Path:
+        return self.settings.jobs_dir / job_id
+
+    @property
+    def cache_dir(self) -> str:
+        return str(self.settings.cache_dir)
+
+    # -- submission -----------------------------------------------------------------------------
+    def submit_case(self, case: Case) -> JobRecord:
+        data = case.model_dump(mode="json")
+        job = self.store.create("simulate", {"case": data})
+        self._launch(job.id, tasks.run_case_task, data, str(self.job_dir(job.id)), self.cache_dir,
+                     self.store.url, job.id)
+        return job
+
+    def submit_identify(self, case: Case, csv_text: str) -> JobRecord:
+        if case.identification is None:
+            raise InputError("case.identification", "an 'identification' block is needed")
+        if case.identification.inertia == "full":
+            raise InputError("case.identification.inertia", "'full' needs the whole bridge's accelerations, which "
+                             "measured data does not have; use 'sensors' or 'none'")
+        data = case.model_dump(mode="json")
+        job = self.store.create("identify", {"case": data})
+        directory = self.job_dir(job.id)
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / "measurements.csv").write_text(csv_text)  # kept so the job can be rerun
+        self._launch(job.id, tasks.run_identify_task, data, csv_text, str(directory), self.cache_dir,
+                     self.store.url, job.id)
+        return job
+
+    def submit_sweep(self, sweep: Sweep) -> JobRecord:
+        cases = self.expand_sweep(sweep)
+        job = self.store.create("sweep", {"sweep": sweep.model_dump(mode="json"), "n_cases": len(cases)})
+        thread = threading.Thread(target=self._run_sweep, args=(job.id, sweep, cases), daemon=True,
+                                  name=f"sweep-{job.id[:8]}")
+        thread.start()
+        return job
+
+    def rerun(self, job_id: str) -> JobRecord:
+        job = self._require(job_id)
+        if job.kind == "simulate":
+            return self.submit_case(Case.model_validate(job.params["case"]))
+        if job.kind == "sweep":
+            return self.submit_sweep(Sweep.model_validate(job.params["sweep"]))
+        csv_text = (self.job_dir(job_id) / "measurements.csv").read_text()
+        return self.submit_identify(Case.model_validate(job.params["case"]), csv_text)
+
+    def _launch(self, job_id: str, fn, *args) -> None:
+        future = self.runner.submit(fn, *args)
+        with self._lock:
+            self._futures[job_id] = future
+        future.add_done_callback(lambda f, job_id=job_id: self._on_done(job_id, f))
+
+    def _on_done(self, job_id: str, future) -> None:
+        with self._lock:
+            self._futures.pop(job_id, None)
+        try:
+            if future.cancelled():
+                return
+            exc = future.exception()
+        except Exception as err:  # a Dask future of a lost worker, for one
+            exc = err
+        if exc is None:
+            self.store.finish(job_id, "successful", "done", summary=future.result())
+        elif isinstance(exc, tasks.JobCancelled):
+            pass  # already dismissed
+        else:
+            log.info("job %s failed: %s", job_id, exc)
+            self.store.finish(job_id, "failed", "failed", error=_error_text(exc))
+
+    # -- sweeps ---------------------------------------------------------------------------------
+    def expand_sweep(self, sweep: Sweep) -> list[dict]:
+        """Every case of a sweep's grid (a Cartesian product), validated; errors name the grid entry."""
+        paths = list(sweep.grid)
+        values = [sweep.grid[p] for p in paths]
+        n = 1
+        for v in values:
+            n *= len(v)
+        seeds = sweep.seeds or [None]
+        n *= len(seeds)
+        if n > self.settings.max_sweep_cases:
+            raise InputError("grid", f"{n} cases exceed the limit of {self.settings.max_sweep_cases} "
+                                     "(AXLELOAD_MAX_SWEEP_CASES)")
+        base = sweep.base.model_dump(mode="json")
+        cases = []
+        for combo in itertools.product(*values):
+            for seed in seeds:
+                case = copy.deepcopy(base)
+                for path, value in zip(paths, combo):
+                    try:
+                        presets.set_path(case, path, value)
+                    except (KeyError, IndexError, ValueError, TypeError):
+                        raise InputError(f"grid.{path}", "this path does not exist in the base case") from None
+                if seed is not None:
+                    case.setdefault("road", {})["seed"] = seed
+                    if case.get("identification") is not None:
+                        case["identification"].setdefault("noise", {})["seed"] = seed
+                try:
+                    Case.model_validate(case)
+                except ValidationError as exc:
+                    err = exc.errors()[0]
+                    where = ".".join(str(p) for p in err["loc"])
+                    label = ", ".join(f"{p}={v!r}" for p, v in zip(paths, combo))
+                    raise InputError(f"grid.{paths[0]}" if len(paths) == 1 else "grid",
+                                     f"case ({label}) is invalid: {where}: {err['msg']}") from None
+                cases.append({"values": dict(zip(paths, combo)) | ({"seed": seed} if seed is not None else {}),
+                              "case": case})
+        return cases
+
+    def _run_sweep(self, job_id: str, sweep: Sweep, cases: list[dict]) -> None:
+        store = self.store
+        if not store.mark_running(job_id):
+            return
+        directory = self.job_dir(job_id)
+        try:
+            # Modes once per distinct bridge, into the shared disk cache, before the cases fan out.
+            bridges = {json.dumps(c["case"]["bridge"], sort_keys=True): c["case"] for c in cases}
+            for case in bridges.values():
+                tasks.warm_modes(case, self.cache_dir)
+            futures = [self.runner.submit(tasks.run_case_task, c["case"], str(directory / "cases"), self.cache_dir,
+                                          None, None, f"{i:05d}") for i, c in enumerate(cases)]
+            with self._lock:
+                self._futures[job_id] = futures
+            rows = [None] * len(cases)
+            done = 0
+            for i, fut in enumerate(futures):
+                try:
+                    summary = fut.result()
+                    rows[i] = {"index": i, "values": cases[i]["values"], "status": "successful", **summary,
+                               "result": f"/api/jobs/{job_id}/cases/{i}"}
+                except Exception as exc:  # noqa: BLE001 - one bad case must not sink the sweep
+                    if store.status(job_id) == "dismissed":
+                        return
+                    rows[i] = {"index": i, "values": cases[i]["values"], "status": "failed",
+                               "error": _error_text(exc)}
+                done += 1
+                if not store.set_progress(job_id, 100.0 * done / len(cases), f"{done}/{len(cases)} cases"):
+                    for f in futures:
+                        f.cancel()
+                    return
+            table = {"schema": SWEEP_SCHEMA, "parameters": list(sweep.grid) + (["seed"] if sweep.seeds else []),
+                     "n_cases": len(cases), "rows": rows}
+            write_json_atomic(table, directory / "result.json")
+            failed = sum(r["status"] == "failed" for r in rows)
+            store.finish(job_id, "successful", f"{len(cases) - failed}/{len(cases)} cases successful",
+                         summary={"n_cases": len(cases), "failed": failed})
+        except Exception as exc:  # noqa: BLE001
+            log.exception("sweep %s failed", job_id)
+            store.finish(job_id, "failed", "failed", error=_error_text(exc))
+        finally:
+            with self._lock:
+                self._futures.pop(job_id, None)
+
+    # -- reading --------------------------------------------------------------------------------
+    def get(self, job_id: str) -> JobRecord | None:
+        return self.store.get(job_id)
+
+    def _require(self, job_id: str) -> JobRecord:
+        job = self.store.get(job_id)
+        if job is None:
+            raise KeyError(job_id)
+        return job
+
+    def list(self, offset: int = 0, limit: int = 50, status: str | None = None):
+        return self.store.list(offset=offset, limit=min(limit, self.settings.page_size_limit), status=status)
+
+    def result_file(self, job_id: str, suffix: str = "json") -> Path:
+        return self.job_dir(job_id) / f"result.{suffix}"
+
+    def case_result_file(self, job_id: str, index: int, suffix: str = "json") -> Path:
+        return self.job_dir(job_id) / "cases" / f"{index:05d}.{suffix}"
+
+    # -- cancel / delete ------------------------------------------------------------------------
+    def delete(self, job_id: str) -> tuple[str, JobRecord]:
+        """Cancel an unfinished job (→ dismissed) or delete a finished one; returns (action, record)."""
+        job = self._require(job_id)
+        if not job.finished:
+            self.store.finish(job_id, "dismissed", "dismissed by the user")
+            with self._lock:
+                pending = self._futures.get(job_id)
+            for f in pending if isinstance(pending, list) else [pending] if pending is not None else []:
+                f.cancel()
+            return "dismissed", self.store.get(job_id)
+        self.store.delete(job_id)
+        shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
+        return "deleted", job

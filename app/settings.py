@@ -1,0 +1,59 @@
+"""Application settings: one object, read from ``AXLELOAD_*`` environment variables, validated at start-up."""
+from __future__ import annotations
+
+from functools import cached_property
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Where data lives, how jobs run, and the limits that protect the service.
+
+    Every field can be set by an environment variable of the same name with the ``AXLELOAD_``
+    prefix, e.g. ``AXLELOAD_DATA_DIR=/data``.
+    """
+
+    model_config = SettingsConfigDict(env_prefix="AXLELOAD_", extra="ignore")
+
+    data_dir: Path = Field(Path("data"), description="Job results, the SQLite database and the modes cache")
+    database_url: str | None = Field(
+        None, description="SQLAlchemy URL of the job store; default SQLite in data_dir (PostgreSQL: "
+                          "postgresql+psycopg://user:pass@host/db)")
+    executor: Literal["inline", "process", "dask"] = Field(
+        "process", description="'process': a local pool of spawned worker processes; 'inline': threads in this "
+                               "process (tests); 'dask': a Dask distributed scheduler (dask_address)")
+    max_workers: int = Field(2, ge=1, le=256, description="Worker processes (or threads) for jobs")
+    dask_address: str | None = Field(None, description="Dask scheduler address, e.g. tcp://10.0.0.5:8786; "
+                                                       "setting it selects the 'dask' executor")
+    max_sweep_cases: int = Field(1000, ge=1, le=100_000, description="Largest sweep grid accepted")
+    max_time_steps: int = Field(2_000_000, ge=1000, description="Largest simulation accepted (time steps)")
+    max_upload_bytes: int = Field(50_000_000, ge=1000, description="Largest measurements upload")
+    page_size_limit: int = Field(200, ge=1, le=10_000, description="Largest page of GET /api/jobs")
+
+    @model_validator(mode="after")
+    def _choose_executor(self):
+        if self.dask_address and self.executor != "dask":
+            object.__setattr__(self, "executor", "dask")
+        if self.executor == "dask" and not self.dask_address:
+            raise ValueError("executor 'dask' needs AXLELOAD_DASK_ADDRESS")
+        return self
+
+    @cached_property
+    def resolved_database_url(self) -> str:
+        return self.database_url or f"sqlite:///{(self.data_dir / 'axleload.db').resolve()}"
+
+    @property
+    def jobs_dir(self) -> Path:
+        return self.data_dir / "jobs"
+
+    @property
+    def cache_dir(self) -> Path:
+        return self.data_dir / "cache" / "modes"
+
+    def prepare(self) -> None:
+        """Create the data directories (fails fast on an unwritable data dir)."""
+        self.jobs_dir.mkdir(parents=True, exist_ok=True)
+        self.cache_dir.mkdir(parents=True, exist_ok=True)

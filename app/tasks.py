@@ -1,0 +1,125 @@
+"""Work done by job workers (a thread, a spawned process or a Dask worker).
+
+Every function here is top-level and takes plain data, so it pickles to any executor. Workers
+report progress and learn about cancellation through the job store (the database must therefore be
+reachable from the workers: a shared SQLite file on one machine, PostgreSQL across machines), and
+write their results atomically under the job's directory.
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # tiny matrices in time loops: a threaded BLAS only slows them
+
+
+class JobCancelled(Exception):
+    """The job was dismissed while it ran."""
+
+
+_stores: dict[str, object] = {}
+_lock = threading.Lock()
+
+
+def _store(url: str):
+    from .store import JobStore
+
+    with _lock:
+        if url not in _stores:
+            _stores[url] = JobStore(url)
+        return _stores[url]
+
+
+class _Progress:
+    """Progress callback for the engine: writes to the job record at most every 0.2 s / 2 %."""
+
+    def __init__(self, db_url: str | None, job_id: str | None, start: float = 0.0, span: float = 100.0):
+        self.store = _store(db_url) if db_url and job_id else None
+        self.job_id, self.start, self.span = job_id, start, span
+        self._last_t, self._last_p = 0.0, -100.0
+
+    def __call__(self, fraction: float) -> None:
+        if self.store is None:
+            return
+        percent = self.start + self.span * float(fraction)
+        now = time.monotonic()
+        if percent - self._last_p < 2.0 and now - self._last_t < 0.2 and fraction < 1.0:
+            return
+        self._last_t, self._last_p = now, percent
+        if not self.store.set_progress(self.job_id, percent):
+            raise JobCancelled(self.job_id)
+
+
+def _summary(result: dict) -> dict:
+    """Per-axle errors and weights of a result: what a sweep table and a job listing show."""
+    axles = []
+    for ax in result["axles"]:
+        row = {"vehicle": ax["vehicle"], "axle": ax["axle"], "static_load": ax.get("static_load")}
+        for key in ("error_percent", "error_percent_trimmed", "static_weight", "static_weight_error_percent"):
+            if key in ax:
+                row[key] = ax[key]
+        true = ax.get("true_force")
+        if true:
+            row["max_force"] = max(true)
+        axles.append(row)
+    stations = {name: {"max_deflection": max(st["deflection"]) if st.get("deflection") else None}
+                for name, st in result.get("stations", {}).items()}
+    return {"n_steps": len(result["time"]), "axles": axles, "stations": stations}
+
+
+def _write_result(result: dict, directory: Path, stem: str = "result") -> None:
+    from core.results import write_json_atomic
+
+    from .exports import result_arrays, write_npz_atomic
+
+    directory.mkdir(parents=True, exist_ok=True)
+    write_npz_atomic(result_arrays(result), directory / f"{stem}.npz")
+    write_json_atomic(result, directory / f"{stem}.json")
+
+
+def run_case_task(case_data: dict, out_dir: str, cache_dir: str, db_url: str | None = None,
+                  job_id: str | None = None, stem: str = "result") -> dict:
+    """Simulate (and identify) one case; writes ``<out_dir>/<stem>.json`` and ``.npz``; returns a summary."""
+    from core.case import run_case
+
+    from .schemas import Case
+
+    if db_url and job_id and not _store(db_url).mark_running(job_id):
+        raise JobCancelled(job_id)
+    case = Case.model_validate(case_data).to_core()
+    result = run_case(case, progress=_Progress(db_url, job_id), cache_dir=cache_dir).to_dict()
+    _write_result(result, Path(out_dir), stem)
+    return _summary(result)
+
+
+def run_identify_task(case_data: dict, csv_text: str, out_dir: str, cache_dir: str, db_url: str | None = None,
+                      job_id: str | None = None) -> dict:
+    """Identify axle loads from measured records; writes the result like :func:`run_case_task`."""
+    import io
+
+    from core.bridge.cache import modal_model
+    from core.measurements import identify_records, measured_result_dict, read_records
+
+    from .schemas import Case
+
+    if db_url and job_id and not _store(db_url).mark_running(job_id):
+        raise JobCancelled(job_id)
+    case = Case.model_validate(case_data).to_core()
+    records = read_records(io.StringIO(csv_text))
+    bridge = modal_model(case.bridge, cache_dir=cache_dir)
+    ident, paths = identify_records(bridge, case.stations, case.vehicles, records, case.identification)
+    result = measured_result_dict(bridge, records, ident, paths, case.vehicles)
+    _write_result(result, Path(out_dir))
+    return _summary(result)
+
+
+def warm_modes(case_data: dict, cache_dir: str) -> None:
+    """Build (or load) a case's bridge modes into the shared disk cache."""
+    from core.bridge.cache import modal_model
+
+    from .schemas import Case
+
+    modal_model(Case.model_validate(case_data).to_core().bridge, cache_dir=cache_dir)
