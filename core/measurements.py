@@ -4,7 +4,8 @@ Format (``docs/measurements-format.md``): comment lines start with ``#``; the fi
 the header, ``time`` (s) then one column per channel named ``STATION.CHANNEL`` with an optional
 unit in brackets, e.g. ``S5.deflection [m]``. Channels: ``deflection`` (m, downward positive),
 ``strain`` (bottom fibre, tension positive, dimensionless), ``acceleration`` (m/s², downward
-positive). The time step must be uniform (the whole-crossing method differences in time).
+positive). A unit in brackets is checked: the SI unit, or one of a few others that are converted
+(:data:`UNITS`). The time step must be uniform (the whole-crossing method differences in time).
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import csv
 import io
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +21,19 @@ import numpy as np
 from .errors import CaseError
 from .identification import AxlePath, IdentificationSettings, Measurements, identify
 from .results import SimulationResult
+from .solver import SolverSettings, _check_inputs  # the solver's own layout checks, not a copy
 
 CHANNELS = {"deflection": "m", "strain": "-", "acceleration": "m/s2"}
-_HEADER = re.compile(r"^\s*([^.\[\]]+)\.(deflection|strain|acceleration)\s*(\[[^\]]*\])?\s*$")
+#: Units accepted in a header's brackets, per column kind, with the factor to the SI unit.
+#: The first entry of each is the SI unit; a column without brackets is taken in it.
+UNITS = {
+    "time": {"s": 1.0},
+    "deflection": {"m": 1.0, "mm": 1e-3, "µm": 1e-6, "um": 1e-6},
+    "strain": {"-": 1.0, "": 1.0, "1": 1.0, "m/m": 1.0, "µε": 1e-6, "ue": 1e-6, "microstrain": 1e-6},
+    "acceleration": {"m/s2": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "g": 9.80665},
+}
+_HEADER = re.compile(r"^\s*([^.\[\]]+)\.(deflection|strain|acceleration)\s*(?:\[([^\]]*)\])?\s*$")
+_TIME_HEADER = re.compile(r"^\s*time\s*(?:\[([^\]]*)\])?\s*$")
 
 
 @dataclass(frozen=True)
@@ -49,46 +60,98 @@ class Records:
         return Measurements(time_s=self.time_s, responses=responses, accelerations=accelerations)
 
 
-def read_records(source: str | Path | io.TextIOBase) -> Records:
-    """Read a measurements CSV (path or open text file); errors name the column or row."""
+def _unit_factor(column: str, kind: str, unit: str | None) -> float:
+    """The factor from a header's unit to the SI unit of ``kind``; refuses any other unit."""
+    if unit is None:
+        return 1.0
+    known = UNITS[kind]
+    key = unit.strip().replace("\u03bc", "\u00b5")  # Greek mu → micro sign
+    if key not in known:
+        accepted = ", ".join(f"[{u}]" for u in known)
+        raise CaseError("measurements", f"column {column!r}: unit [{unit}] is not accepted for {kind}; "
+                        f"expected [{next(iter(known))}] (accepted: {accepted})")
+    return known[key]
+
+
+def _text_lines(source) -> list[str]:
     if isinstance(source, (str, Path)):
         try:
-            text = Path(source).read_text()
+            text = Path(source).read_bytes().decode("utf-8")
         except OSError as exc:
             raise CaseError("measurements", f"cannot read {source}: {exc.strerror}") from None
+        except UnicodeDecodeError as exc:
+            raise CaseError("measurements", f"{source} is not UTF-8 text (byte {exc.start})") from None
     else:
         text = source.read()
-    rows = [r for r in csv.reader(line for line in text.splitlines() if line.strip() and not line.startswith("#"))]
+    text = text.removeprefix("\ufeff")  # a byte-order mark, as some spreadsheets write
+    return text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def read_records(source: str | Path | io.TextIOBase) -> Records:
+    """Read a measurements CSV (path or open text file); errors name the column or row.
+
+    Rows are numbered as the lines of the file (from 1, comment and blank lines included). Values
+    are converted to SI units from the units in the header (:data:`UNITS`).
+    """
+    rows = [(n, row) for n, line in enumerate(_text_lines(source), start=1)
+            if line.strip() and not line.startswith("#") for row in csv.reader([line])]
     if len(rows) < 4:
         raise CaseError("measurements", "needs a header and at least 3 rows of data")
-    header = [h.strip().lstrip("\ufeff") for h in rows[0]]
-    if not header or header[0].split("[")[0].strip() != "time":
+    header = [h.strip() for h in rows[0][1]]
+    time_match = _TIME_HEADER.match(header[0]) if header else None
+    if not time_match:
         raise CaseError("measurements", "the first column must be 'time' (s)")
+    factors = [_unit_factor(header[0], "time", time_match.group(1))]
     keys = []
     for h in header[1:]:
         m = _HEADER.match(h)
         if not m:
             raise CaseError("measurements", f"column {h!r}: expected STATION.deflection, STATION.strain or "
                             "STATION.acceleration (optional unit in brackets)")
-        keys.append((m.group(1).strip(), m.group(2)))
-    if len(set(keys)) != len(keys):
-        raise CaseError("measurements", "duplicate column")
+        key = (m.group(1).strip(), m.group(2))
+        if key in keys:
+            raise CaseError("measurements", f"duplicate column {key[0]}.{key[1]}")
+        keys.append(key)
+        factors.append(_unit_factor(h, m.group(2), m.group(3)))
     data = np.empty((len(rows) - 1, len(header)))
-    for i, row in enumerate(rows[1:], start=2):
+    line_of = np.array([n for n, _ in rows[1:]])
+    for i, (n, row) in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise CaseError("measurements", f"row {i}: {len(row)} values, the header has {len(header)}")
+            raise CaseError("measurements", f"row {n}: {len(row)} values, the header has {len(header)}")
         try:
-            data[i - 2] = [float(v) for v in row]
+            data[i] = [float(v) for v in row]
         except ValueError:
-            raise CaseError("measurements", f"row {i}: not a number") from None
-    if not np.all(np.isfinite(data)):
-        raise CaseError("measurements", "values must be finite numbers")
+            j = next(j for j, v in enumerate(row) if not _is_number(v))
+            raise CaseError("measurements", f"row {n}: not a number in column {header[j]!r}: "
+                            f"{row[j].strip()!r}") from None
+    bad = np.argwhere(~np.isfinite(data))
+    if bad.size:
+        i, j = bad[0]
+        raise CaseError("measurements", f"row {line_of[i]}: values must be finite numbers "
+                        f"(column {header[j]!r}: {rows[i + 1][1][j].strip()!r})")
+    data *= np.asarray(factors)
     time = data[:, 0]
     dt = np.diff(time)
-    if np.any(dt <= 0):
-        raise CaseError("measurements", "time must increase strictly")
-    if np.max(np.abs(dt - dt.mean())) > 1e-6 * dt.mean() + 1e-9:
-        raise CaseError("measurements", "the time step must be uniform")
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        i = bad[0] + 1
+        raise CaseError("measurements", f"row {line_of[i]}: time must increase strictly "
+                        f"(t = {time[i]:g} s after {time[i - 1]:g} s)")
+    tol = 1e-6 * dt.mean() + 1e-9
+    if np.any(np.abs(dt - dt.mean()) > tol):
+        # Name the first row whose step differs from the first step (a gap or a jitter).
+        differ = np.flatnonzero(np.abs(dt - dt[0]) > tol)
+        i = (differ[0] if differ.size else int(np.argmax(np.abs(dt - dt.mean())))) + 1
+        raise CaseError("measurements", f"row {line_of[i]}: the time step must be uniform (step "
+                        f"{dt[i - 1]:g} s here, {dt[0]:g} s at the start); resample the records first")
     return Records(time_s=time, channels={k: data[:, j + 1] for j, k in enumerate(keys)})
 
 
@@ -133,17 +196,91 @@ def paths_from_vehicles(vehicles: Sequence, time_s: np.ndarray) -> list[AxlePath
     return paths
 
 
+def check_layout(bridge, vehicles: Sequence, stations: Sequence) -> None:
+    """The checks ``run`` makes on where the stations and wheels are (the solver's own checks).
+
+    Stations must lie on the deck with unique names; each vehicle needs a positive speed and its
+    wheels within the deck width. Raises :class:`CaseError` naming the field.
+    """
+    _check_inputs(bridge, vehicles, stations, SolverSettings())
+
+
+def _span_times(vehicle, length_m: float) -> tuple[float, float] | None:
+    """When some axle of ``vehicle`` is on the span (from its front axle's entry), or None."""
+    last = float(np.max(vehicle.linear_model().axle_offsets_m, initial=0.0))
+    x0 = vehicle.start_position_m
+    if x0 - last >= length_m:
+        return None
+    t_in = vehicle.time_to_travel(-x0)
+    if not np.isfinite(t_in):
+        return None
+    return t_in, vehicle.time_to_travel(length_m + last - x0)
+
+
+def _check_coverage(paths: Sequence[AxlePath], vehicles: Sequence, time_s: np.ndarray, length_m: float) -> None:
+    """Refuse records during which no axle is ever on the span (0 < x < L)."""
+    if any(np.any((p.position_x_m > 0.0) & (p.position_x_m < length_m)) for p in paths):
+        return
+    where = []
+    for i, veh in enumerate(vehicles):
+        span = _span_times(veh, length_m)
+        where.append(f"vehicle {i} never is" if span is None else
+                     f"vehicle {i} is on it at t = {span[0]:.4g}..{span[1]:.4g} s")
+    raise CaseError("vehicles", f"no axle is on the span (0 < x < {length_m:g} m) at any time of the records "
+                    f"(t = {time_s[0]:g}..{time_s[-1]:g} s); {', '.join(where)}. t = 0 is when each front axle "
+                    "is at its start_position: shift the time column, or set start_position to where the "
+                    "front axle was at t = 0")
+
+
+def _check_names(stations: Sequence, settings: IdentificationSettings, bridge) -> None:
+    names = {st.name for st in stations}
+    for field, used in (("identification.stations", settings.stations),
+                        ("identification.accelerometers", settings.accelerometers)):
+        for name in used:
+            if name not in names:
+                raise CaseError(field, f"no station named {name!r} in the case")
+    if settings.response == "strain" and getattr(bridge, "bottom_fibre_m", None) is None:
+        raise CaseError("identification.response", "this bridge model gives no strain "
+                        "(a beam needs bottom_fibre_distance)")
+
+
 def identify_records(bridge, stations, vehicles, records: Records, settings: IdentificationSettings):
-    """Identify the axle loads from measured records; returns (IdentificationResult, paths)."""
+    """Identify the axle loads from measured records; returns (IdentificationResult, paths).
+
+    Makes the checks ``run`` makes on the layout (:func:`check_layout`) and refuses records during
+    which no axle is on the span. ``settings.strain_formula`` should say how strain records were
+    formed (see :func:`identify_case_records`).
+    """
     if settings.inertia == "full":
         raise CaseError("identification.inertia", "'full' needs the whole bridge's accelerations, which measured "
                         "data does not have; use 'sensors' with accelerometer columns, or 'none'")
+    check_layout(bridge, vehicles, stations)
+    _check_names(stations, settings, bridge)
+    measurements = records.measurements(settings)
     paths = paths_from_vehicles(vehicles, records.time_s)
-    return identify(bridge, stations, records.measurements(settings), paths, settings), paths
+    _check_coverage(paths, vehicles, records.time_s, bridge.length_m)
+    return identify(bridge, stations, measurements, paths, settings), paths
+
+
+def identify_case_records(bridge, case, records: Records):
+    """Identify a case's axle loads from measured records, as :func:`core.case.identify_simulated`
+    does from a simulation: the case's ``solver.strain_formula`` says how strains are formed."""
+    if case.identification is None:
+        raise CaseError("identification", "the case needs an 'identification' block")
+    settings = replace(case.identification, strain_formula=case.settings.strain_formula)
+    return identify_records(bridge, case.stations, case.vehicles, records, settings)
+
+
+#: Why a result from measured records has no noise settings.
+NOISE_NOTE = "not applied: measured records carry their own noise"
 
 
 def measured_result_dict(bridge, records: Records, ident, paths, vehicles) -> dict:
-    """Result JSON (schema ``axleload.result/1``) for an identification from measured data."""
+    """Result JSON (schema ``axleload.result/1``) for an identification from measured data.
+
+    The identification block's ``noise`` is null (the case's noise block is not applied to
+    measured records), with ``noise_note`` saying so.
+    """
     from .results import RESULT_SCHEMA, identification_summary
 
     axles = [{"vehicle": p.vehicle, "axle": p.axle, "position_x": p.position_x_m.tolist(),
@@ -154,6 +291,8 @@ def measured_result_dict(bridge, records: Records, ident, paths, vehicles) -> di
     out = {"schema": RESULT_SCHEMA, "time": records.time_s.tolist(),
            "modes": {"frequencies_hz": np.asarray(bridge.frequencies_hz).tolist()}, "axles": axles,
            "stations": stations}
-    out["identification"] = identification_summary(ident, None, bridge.length_m, axles)
+    block = identification_summary(ident, None, bridge.length_m, axles)
+    block["noise"] = None
+    block["noise_note"] = NOISE_NOTE
+    out["identification"] = block
     return out
-

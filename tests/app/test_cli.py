@@ -3,6 +3,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.cli import main
@@ -154,3 +155,164 @@ def test_identify_from_csv_command(tmp_path, capsys):
     bad = write_case(tmp_path, case, "bad.json")
     assert main(["identify", str(bad), "--measurements", str(csv_path), "-o", str(tmp_path / "x.json")]) == 2
     assert "identification.inertia" in capsys.readouterr().err
+
+
+# ---- identify from measured records: the reported problems ---------------------------------------
+
+@pytest.fixture(scope="module")
+def measured(tmp_path_factory):
+    """A small simulated crossing written as measured records (5 % noise) and its case dict."""
+    from core import run_case
+    from core.identification import IdentificationSettings, NoiseSpec
+    from core.measurements import records_from_simulation, write_records
+    from app.cli import load_case_file
+
+    tmp = tmp_path_factory.mktemp("measured")
+    case = small_case()
+    case["vehicles"][0]["start_position"] = -5.0
+    case["solver"] = {"time_step": 0.002, "integrator": "newmark"}
+    res = run_case(load_case_file(write_case(tmp, case)).to_core())
+    settings = IdentificationSettings(stations=("S5",), noise=NoiseSpec(level=0.05, seed=1))
+    csv_path = write_records(records_from_simulation(res, settings), tmp / "measured.csv")
+    case["identification"] = {"stations": ["S5"], "method": "moses", "inertia": "none"}
+    return case, csv_path.read_text()
+
+
+def identify_cli(tmp_path, case, csv_text):
+    """Run ``identify``; returns (exit status, output path, files left in tmp_path)."""
+    case_path = write_case(tmp_path, case)
+    csv_path = tmp_path / "m.csv"
+    csv_path.write_text(csv_text, encoding="utf-8")
+    out = tmp_path / "res.json"
+    code = main(["identify", str(case_path), "--measurements", str(csv_path), "-o", str(out)])
+    return code, out, sorted(p.name for p in tmp_path.iterdir())
+
+
+def assert_refused(capsys, code, out, files, *fragments):
+    err = capsys.readouterr().err
+    assert code == 2
+    for fragment in fragments:
+        assert fragment in err
+    assert "Traceback" not in err and all(line.startswith("error: ") for line in err.splitlines())
+    assert not out.exists() and files == ["case.json", "m.csv"]  # nothing written, no temp file left
+    return err
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda c: c["stations"][3].update(x=20.0), "error: stations.3: station 'S5' at (20, 4) m is off the deck"),
+    (lambda c: c["vehicles"][0].update(lateral_position=7.9, track=1.8),
+     "error: vehicles.0.lateral_position: wheels at y = 7..8.8 m leave the deck width 0..8 m"),
+    (lambda c: c["identification"].update(stations=["S9"]), "error: identification.stations"),
+])
+def test_identify_makes_the_checks_of_run(tmp_path, capsys, measured, edit, fragment):
+    case, csv_text = measured
+    case = json.loads(json.dumps(case))
+    edit(case)
+    assert_refused(capsys, *identify_cli(tmp_path, case, csv_text), fragment)
+
+
+def test_identify_passes_the_strain_formula(tmp_path, measured):
+    """Strains made with solver.strain_formula = 'three_node' are identified as ``run`` would."""
+    from dataclasses import replace
+
+    from app.cli import load_case_file
+    from core import run_case
+    from core.bridge.cache import modal_model
+    from core.case import identify_simulated
+    from core.measurements import records_from_simulation, write_records
+
+    case, _ = measured
+    case = json.loads(json.dumps(case))
+    case["solver"]["strain_formula"] = "three_node"
+    case["identification"] = {"response": "strain", "stations": ["S4", "S5"], "method": "paper",
+                              "inertia": "none", "regularization": 0.0}
+    core_case = load_case_file(write_case(tmp_path, case, "sim.json")).to_core()
+    res = run_case(replace(core_case, identification=None))
+    csv_text = write_records(records_from_simulation(res, core_case.identification), tmp_path / "s.csv").read_text()
+    code, out, _ = identify_cli(tmp_path, case, csv_text)
+    assert code == 0
+    got = [np.nan if v is None else v for v in json.loads(out.read_text())["axles"][0]["identified_force"]]
+    expected = identify_simulated(modal_model(core_case.bridge), core_case, res).axles[0].identified_force_n
+    assert np.allclose(got, expected, equal_nan=True, rtol=1e-9, atol=1e-6)
+
+
+def test_identify_refuses_records_with_no_axle_on_the_span(tmp_path, capsys, measured):
+    case, csv_text = measured
+    lines = csv_text.splitlines()
+    shifted = lines[:2] + [f"{float(l.split(',', 1)[0]) + 100.0!r},{l.split(',', 1)[1]}" for l in lines[2:]]
+    err = assert_refused(capsys, *identify_cli(tmp_path, case, "\n".join(shifted) + "\n"), "error: vehicles: ",
+                         "t = 100..101.7 s", "start_position")
+    assert len(err.splitlines()) == 1
+
+
+def test_identify_checks_units_and_converts_known_ones(tmp_path, capsys, measured):
+    case, csv_text = measured
+    header, *rows = csv_text.splitlines()[1:]
+    assert header == "time [s],S5.deflection [m]"
+    code, out, _ = identify_cli(tmp_path, case, csv_text)
+    weight_m = json.loads(out.read_text())["axles"][0]["static_weight"]
+    in_mm = [f"{r.split(',')[0]},{float(r.split(',')[1]) * 1e3!r}" for r in rows]
+    code, out, _ = identify_cli(tmp_path, case, "\n".join(["time [s],S5.deflection [mm]"] + in_mm))
+    assert code == 0 and json.loads(out.read_text())["axles"][0]["static_weight"] == pytest.approx(weight_m)
+    out.unlink()
+    assert_refused(capsys, *identify_cli(tmp_path, case, "\n".join(["time [s],S5.deflection [in]"] + rows)),
+                   "error: measurements: column 'S5.deflection [in]': unit [in] is not accepted for deflection; "
+                   "expected [m]")
+
+
+def test_identify_accepts_a_byte_order_mark_before_a_comment(tmp_path, measured):
+    case, csv_text = measured
+    assert csv_text.startswith("#")
+    code, out, _ = identify_cli(tmp_path, case, "\ufeff" + csv_text)
+    assert code == 0 and json.loads(out.read_text())["axles"][0]["static_weight"] > 0
+
+
+def test_identify_errors_give_the_line_of_the_file(tmp_path, capsys, measured):
+    case, csv_text = measured
+    lines = csv_text.splitlines()
+    lines.insert(1, "# a second comment")
+    lines.insert(2, "")
+    lines[6] = lines[6].split(",")[0] + ",oops"  # line 7 of the file
+    assert_refused(capsys, *identify_cli(tmp_path, case, "\n".join(lines)),
+                   "error: measurements: row 7: not a number in column 'S5.deflection [m]': 'oops'")
+
+
+def test_identify_result_says_noise_is_not_applied(tmp_path, measured):
+    case, csv_text = measured
+    case = json.loads(json.dumps(case))
+    case["identification"]["noise"] = {"level": 0.05, "seed": 3}
+    code, out, _ = identify_cli(tmp_path, case, csv_text)
+    block = json.loads(out.read_text())["identification"]
+    assert code == 0 and block["noise"] is None and "not applied" in block["noise_note"]
+
+
+def test_every_line_of_a_multi_error_message_is_prefixed(tmp_path, capsys):
+    case = small_case()
+    case["vehicles"][0].update(mass=-5.0, speed=-1.0)
+    case["bridge"]["thickness"] = -1
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(tmp_path / "r.json")]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) >= 3 and all(line.startswith("error: ") for line in lines)
+    assert any("vehicles.0.mass" in l for l in lines) and any("bridge.thickness" in l for l in lines)
+
+
+def test_help_is_plain_text(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert "``" not in out and ":mod:" not in out and "identify" in out
+
+
+def test_summary_counts_the_span_without_the_supports():
+    """"On the bridge" in the run summary is 0 < x < L, as identification and the metrics count it."""
+    from types import SimpleNamespace
+
+    from app.cli import _summary
+
+    axle = SimpleNamespace(vehicle=0, axle=0, static_load_n=5e3,
+                           position_x_m=np.array([-1.0, 0.0, 6.0, 12.0, 13.0]),
+                           true_force_n=np.array([1e3, 9e3, 5e3, 8e3, 2e3]))
+    result = SimpleNamespace(time_s=np.arange(5) * 0.1, frequencies_hz=np.array([9.0]), axles=[axle],
+                             bridge_length_m=12.0, stations={})
+    assert "on the bridge 5.00..5.00 kN" in _summary(result, 0.1, "r.json")
