@@ -101,7 +101,7 @@ def run_identify_task(case_data: dict, csv_text: str, out_dir: str, cache_dir: s
     import io
 
     from core.bridge.cache import modal_model
-    from core.measurements import identify_records, measured_result_dict, read_records
+    from core.measurements import identify_case_records, measured_result_dict, read_records
 
     from .schemas import Case
 
@@ -110,7 +110,7 @@ def run_identify_task(case_data: dict, csv_text: str, out_dir: str, cache_dir: s
     case = Case.model_validate(case_data).to_core()
     records = read_records(io.StringIO(csv_text))
     bridge = modal_model(case.bridge, cache_dir=cache_dir)
-    ident, paths = identify_records(bridge, case.stations, case.vehicles, records, case.identification)
+    ident, paths = identify_case_records(bridge, case, records)
     result = measured_result_dict(bridge, records, ident, paths, case.vehicles)
     _write_result(result, Path(out_dir))
     return _summary(result)

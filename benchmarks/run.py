@@ -23,6 +23,7 @@ import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from core.bridge.cache import clear_memory_cache, modal_model  # noqa: E402
 from core.bridge.plate import PlateSpec  # noqa: E402
@@ -143,7 +144,11 @@ def main() -> int:
     axles = bench_axles(bridge)
     ident = bench_identification(bridge)
     reproduce_wall, reproduce_inner = bench_reproduce()
+    from api import run as api_run  # benchmarks/api.py, next to this file
+
+    api = api_run()
     results = {
+        "api": api,
         "identification_s": ident,
         "reproduce_table2_cold_wall_s": reproduce_wall,
         "reproduce_table2_runtime_s": reproduce_inner,
@@ -184,6 +189,10 @@ def write_table(res: dict) -> None:
         f"| `axleload reproduce table2`, new process, empty modes cache (5 seeds × 16 rows × 2 responses × 2 methods) | ≤ 10 s | {res['reproduce_table2_cold_wall_s']:.2f} s (of which the table itself {res['reproduce_table2_runtime_s']:.2f} s) |",
         *[f"| Identification, paper case, method '{m}' (2201 steps) | – | {t * 1e3:.1f} ms |"
           for m, t in res["identification_s"].items()],
+        f"| Web API: POST /api/jobs (baseline preset) → successful → result JSON, modes cached, process pool | ≤ 1 s | {res['api']['round_trip_s'] * 1e3:.0f} ms |",
+        f"| Web API: 100-case sweep (baseline, 100 road/noise seeds), 1 worker | – | {res['api']['sweep_cases_per_s']['1']:.1f} cases/s |",
+        f"| Web API: the same sweep, 2 workers | – | {res['api']['sweep_cases_per_s']['2']:.1f} cases/s "
+        f"({res['api']['sweep_cases_per_s']['2'] / res['api']['sweep_cases_per_s']['1']:.2f}×) |",
         "",
         "The compiled step loops are built once at install time (`make` runs `core._kernels.warm_up()`,",
         "about 11 s) and cached on disk by numba; 'cold' above means a new process and an empty modes",

@@ -603,7 +603,7 @@ PRIOR_SCALE = 0.01
 NOISE_FLOOR = 1e-2
 
 
-def _crossing(problem: _Problem, weights: np.ndarray, reg, probes_n: int = 12):
+def _crossing(problem: _Problem, weights: np.ndarray, reg, probes_n: int = 6):
     """Whole-crossing solution in units of the reference load; returns (F, α)."""
     sigma = np.maximum(local_noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0)[None, :])
     # Rows weighted by each channel's noise: the residual of the true loads is then ≈ unit white noise.
@@ -618,19 +618,27 @@ def _crossing(problem: _Problem, weights: np.ndarray, reg, probes_n: int = 12):
     if isinstance(reg, (int, float)):
         alpha = float(reg)
     else:
-        grid = np.logspace(-8, 16, 49)
-        scores, res2, dev2 = [], [], []
-        for a in grid:
-            f, tr = normal.solve(a, beta, want_trace=use_gcv)
-            r2 = float(np.sum((sys_.A @ f - sys_.b) ** 2))
-            res2.append(r2)
-            dev2.append(float(np.sum((sys_.D @ f) ** 2)))
-            if tr is not None:
-                scores.append(m * r2 / max(m - tr, 1.0) ** 2)
+        def evaluate(grid):
+            scores, res2, dev2 = [], [], []
+            for a in grid:
+                f, tr = normal.solve(a, beta, want_trace=use_gcv)
+                r2 = float(np.sum((sys_.A @ f - sys_.b) ** 2))
+                res2.append(r2)
+                dev2.append(float(np.sum((sys_.D @ f) ** 2)))
+                if tr is not None:
+                    scores.append(m * r2 / max(m - tr, 1.0) ** 2)
+            return np.array(scores), np.array(res2), np.array(dev2)
+
         if use_gcv:
-            alpha = float(grid[int(np.argmin(scores))])
+            # GCV is smooth in log α: a coarse scan by factors of 100, then quarter decades around its minimum.
+            coarse = np.logspace(-8, 16, 13)
+            best = coarse[int(np.argmin(evaluate(coarse)[0]))]
+            fine = best * np.logspace(-2, 2, 17)
+            alpha = float(fine[int(np.argmin(evaluate(fine)[0]))])
         else:
-            alpha = float(_lcurve_corner(grid, np.array(res2), np.array(dev2)))
+            grid = np.logspace(-8, 16, 49)
+            _, res2, dev2 = evaluate(grid)
+            alpha = float(_lcurve_corner(grid, res2, dev2))
     f, _ = normal.solve(alpha, beta)
     F = np.full(sys_.index.shape, np.nan)
     F[sys_.index >= 0] = f[sys_.index[sys_.index >= 0]]

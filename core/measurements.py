@@ -21,7 +21,7 @@ import numpy as np
 from .errors import CaseError
 from .identification import AxlePath, IdentificationSettings, Measurements, identify
 from .results import SimulationResult
-from .solver import SolverSettings, _check_inputs  # the solver's own layout checks, not a copy
+from .solver import check_layout  # the solver's own layout checks, not a copy
 
 CHANNELS = {"deflection": "m", "strain": "-", "acceleration": "m/s2"}
 #: Units accepted in a header's brackets, per column kind, with the factor to the SI unit.
@@ -194,15 +194,6 @@ def paths_from_vehicles(vehicles: Sequence, time_s: np.ndarray) -> list[AxlePath
         for a, off in enumerate(offsets):
             paths.append(AxlePath(vehicle=iv, axle=a, position_x_m=front - off, wheel_y_m=wheels))
     return paths
-
-
-def check_layout(bridge, vehicles: Sequence, stations: Sequence) -> None:
-    """The checks ``run`` makes on where the stations and wheels are (the solver's own checks).
-
-    Stations must lie on the deck with unique names; each vehicle needs a positive speed and its
-    wheels within the deck width. Raises :class:`CaseError` naming the field.
-    """
-    _check_inputs(bridge, vehicles, stations, SolverSettings())
 
 
 def _span_times(vehicle, length_m: float) -> tuple[float, float] | None:

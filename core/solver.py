@@ -178,6 +178,14 @@ def _check_inputs(bridge: ModalModel, vehicles, stations, settings: SolverSettin
                         f"must be one of {STRAIN_FORMULAS}, got {settings.strain_formula!r}")
     if settings.free_vibration_s < 0:
         raise CaseError("solver.free_vibration_time", "must be ≥ 0 s")
+    check_layout(bridge, vehicles, stations)
+
+
+def check_layout(bridge: ModalModel, vehicles, stations) -> None:
+    """Stations on the deck with unique names; vehicles with a positive speed and wheels on the deck.
+
+    Raises :class:`CaseError` naming the field.
+    """
     if not vehicles:
         raise CaseError("vehicles", "at least one vehicle is needed")
     for i, st in enumerate(stations):
