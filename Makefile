@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/axleload run examples/paper_baseline.json -o out/paper_baseline_result.json
+	$(BIN)/axleload serve
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -77,7 +77,11 @@ def _cmd_run(args) -> int:
 
     case = load_case_file(args.case)
     started = time.perf_counter()
-    result = run_case(case.to_core())
+    progress = _Progress("simulating")
+    try:
+        result = run_case(case.to_core(), progress=progress)
+    finally:
+        progress.close()
     elapsed = time.perf_counter() - started
     write_json_atomic(result.to_dict(), args.output)
     print(_summary(result, elapsed, args.output))
@@ -131,23 +135,32 @@ def _cmd_reproduce(args) -> int:
     from .reproduce import table2, write_outputs
 
     seeds = tuple(range(1, args.seeds + 1))
-    result = table2(seeds=seeds, progress=_progress_bar("table 2") if sys.stderr.isatty() else None)
+    progress = _Progress("table 2")
+    try:
+        result = table2(seeds=seeds, progress=progress)
+    finally:
+        progress.close()
     paths = write_outputs(result, args.output)
     print((Path(args.output) / "table2.md").read_text())
     print("written: " + ", ".join(str(p) for p in paths))
     return 0
 
 
-def _progress_bar(label: str):
-    """A progress callback (fraction done) that draws on stderr."""
-    def show(fraction: float) -> None:
-        filled = int(30 * fraction)
-        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f} %")
-        if fraction >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+class _Progress:
+    """A progress callback (fraction done, 0..1) drawing a tqdm bar on stderr."""
 
-    return show
+    def __init__(self, label: str, enabled: bool | None = None):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=100, desc=label, unit="%", bar_format="{desc} {bar} {n:.0f}% [{elapsed}]",
+                        disable=(not sys.stderr.isatty()) if enabled is None else not enabled)
+
+    def __call__(self, fraction: float) -> None:
+        self.bar.n = min(100.0, 100.0 * float(fraction))
+        self.bar.refresh()
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _cmd_identify(args) -> int:
@@ -173,6 +186,64 @@ def _cmd_identify(args) -> int:
     return 0
 
 
+def _cmd_serve(args) -> int:
+    import uvicorn
+
+    from .main import create_app
+    from .settings import Settings
+
+    try:
+        settings = Settings()
+    except ValidationError as exc:
+        raise InputError(format_validation_error(exc)) from None
+    url = f"http://{'127.0.0.1' if args.host in ('0.0.0.0', '::') else args.host}:{args.port}"
+    print(f"axleload serving at {url} (API docs {url}/docs); data in {settings.data_dir.resolve()}, "
+          f"executor {settings.executor}", flush=True)
+    uvicorn.run(create_app(settings), host=args.host, port=args.port, workers=1, log_level="info")
+    return 0
+
+
+def _cmd_sweep(args) -> int:
+    from .schemas import Sweep
+    from .service import InputError as ServiceInputError
+    from .service import JobService
+    from .settings import Settings
+
+    try:
+        sweep = Sweep.model_validate(json.loads(Path(args.grid).read_text()))
+    except OSError as exc:
+        raise InputError(f"cannot read sweep file {args.grid}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{args.grid}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except ValidationError as exc:
+        raise InputError(format_validation_error(exc)) from None
+    settings = Settings(data_dir=args.data_dir, executor="process", max_workers=args.workers)
+    service = JobService(settings)
+    try:
+        try:
+            job = service.submit_sweep(sweep)
+        except ServiceInputError as exc:
+            raise InputError(f"{exc.field}: {exc.message}") from None
+        progress = _Progress(f"sweep of {job.params['n_cases']} cases")
+        while not (record := service.get(job.id)).finished:
+            progress(record.progress / 100.0)
+            time.sleep(0.1)
+        progress(record.progress / 100.0)
+        progress.close()
+    finally:
+        service.close()
+    if record.status != "successful":
+        raise InputError(f"sweep failed: {record.error}")
+    table = json.loads(service.result_file(job.id).read_text())
+    write_json_atomic(table, args.output)
+    failed = [r for r in table["rows"] if r["status"] != "successful"]
+    print(f"{len(table['rows'])} cases, {len(failed)} failed; table written to {args.output}; "
+          f"each case's result under {service.job_dir(job.id) / 'cases'}")
+    for r in failed:
+        print(f"case {r['index']} {r['values']}: {r['error']}")
+    return 0 if not failed else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="axleload", description=DESCRIPTION)
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
@@ -185,6 +256,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("case", help="case file (JSON)")
     p.add_argument("-o", "--output", required=True, help="file to write ({\"frequencies_hz\": [...]})")
     p.set_defaults(func=_cmd_modes)
+    p = sub.add_parser("serve", help="start the web service (API and dashboard)")
+    p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
+    p.set_defaults(func=_cmd_serve)
+    p = sub.add_parser("sweep", help="run a grid of cases (same format as POST /api/sweeps)")
+    p.add_argument("grid", help='sweep file: {"base": CASE, "grid": {"vehicles.0.speed": [5, 10]}, "seeds": [...]}')
+    p.add_argument("-o", "--output", required=True, help="table of per-case results to write (JSON)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    p.add_argument("--data-dir", default="data", help="where job results are kept (default ./data)")
+    p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("presets", help="the paper's case studies as case files")
     p.add_argument("action", nargs="?", choices=["list", "show"], default="list")
     p.add_argument("name", nargs="?", help="preset to show")
