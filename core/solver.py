@@ -356,19 +356,16 @@ def supports_static_correction(bridge: ModalModel) -> bool:
     return isinstance(bridge, (BeamModel, PlateModel))
 
 
-def _static_correction(bridge, station, response, strain_formula, x_c, y_c, phi_c, forces):
-    """Static response of the truncated modes at a station: Σ_c P_c (IS_static − IS_modal)(x_c)."""
+def _static_correction(bridge, station, response, strain_formula, s, x_c, y_c, phi_c, forces):
+    """Static response of the truncated modes at a station: Σ_c P_c (IS_static − IS_modal)(x_c).
+
+    ``s`` is the station's deflection or strain mode-shape row, formed as the records are.
+    """
     from .influence import influence_surface
 
     on = (x_c >= 0.0) & (x_c <= bridge.length_m)
     if not on.any():
         return np.zeros(x_c.shape[0])
-    if response == "deflection":
-        s = bridge.shapes(station.x_m, station.y_m)[0]
-    elif strain_formula == "three_node":
-        s = bridge.strains_three_node(station.x_m, station.y_m, bridge.default_strain_spacing_m)[0]
-    else:
-        s = bridge.strains(station.x_m, station.y_m)[0]
     modal = phi_c @ (s / bridge.omegas**2)  # (n_t, n_c); zero off the deck
     static = np.zeros_like(modal)
     surface = influence_surface(bridge, station, response=response, method="static", strain_formula=strain_formula)
@@ -399,10 +396,10 @@ def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, 
         strain = None if strain_shapes is None else q @ strain_shapes[i]
         if correct:
             deflection = deflection + _static_correction(bridge, st, "deflection", settings.strain_formula,
-                                                         x_c, y_c, phi_c, forces)
+                                                         defl_shapes[i], x_c, y_c, phi_c, forces)
             if strain is not None:
                 strain = strain + _static_correction(bridge, st, "strain", settings.strain_formula,
-                                                     x_c, y_c, phi_c, forces)
+                                                     strain_shapes[i], x_c, y_c, phi_c, forces)
         out[st.name] = StationResponse(x_m=st.x_m, y_m=st.y_m, deflection_m=deflection, strain=strain,
                                        acceleration_m_s2=qdd @ defl_shapes[i])
     return SimulationResult(time_s=time, frequencies_hz=np.asarray(bridge.frequencies_hz, float),
