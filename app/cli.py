@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from core.errors import CaseError
-from core.results import write_json_atomic
+from core.fileio import write_json_atomic
 
 EXIT_BAD_INPUT = 2
 DESCRIPTION = ("axleload: simulate vehicles crossing a bridge and identify the axle loads from the "

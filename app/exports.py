@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import io
 import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+
+from core.fileio import atomic_write
 
 UNITS = {"position_x": "m", "true_force": "N", "identified_force": "N", "deflection": "m", "strain": "-",
          "acceleration": "m/s2"}
@@ -37,19 +38,8 @@ def unit_of(name: str) -> str:
 
 
 def write_npz_atomic(arrays: dict[str, np.ndarray], path: str | os.PathLike) -> Path:
-    """Write arrays to ``path`` (NPZ) via a temporary file in the same directory."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """Write arrays to ``path`` (compressed NPZ), atomically."""
+    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
 def read_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:

@@ -24,7 +24,7 @@ from core.bridge.cache import modal_model
 from core.case import identify_simulated
 from core.influence import influence_surface, inertia_response
 from core.metrics import axle_errors
-from core.results import write_json_atomic
+from core.fileio import write_json_atomic
 from core.solver import simulate
 
 from .schemas import Case

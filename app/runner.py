@@ -39,11 +39,11 @@ class Runner(abc.ABC):
         return 1
 
 
-class InlineRunner(Runner):
-    name = "inline"
+class _PoolRunner(Runner):
+    """A runner over a concurrent.futures executor."""
 
-    def __init__(self, max_workers: int = 2):
-        self._pool = ThreadPoolExecutor(max_workers=max_workers, thread_name_prefix="axleload-job")
+    def __init__(self, pool, max_workers: int):
+        self._pool = pool
         self._n = max_workers
 
     def submit(self, fn, *args, **kwargs) -> Future:
@@ -57,26 +57,22 @@ class InlineRunner(Runner):
         return self._n
 
 
-class ProcessRunner(Runner):
+class InlineRunner(_PoolRunner):
+    name = "inline"
+
+    def __init__(self, max_workers: int = 2):
+        super().__init__(ThreadPoolExecutor(max_workers=max_workers, thread_name_prefix="axleload-job"), max_workers)
+
+
+class ProcessRunner(_PoolRunner):
     name = "process"
 
     def __init__(self, max_workers: int = 2):
         # Set before the pool spawns, so the children start with one BLAS thread.
         for key, value in BLAS_ENV.items():
             os.environ.setdefault(key, value)
-        self._pool = ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_cap_blas)
-        self._n = max_workers
-
-    def submit(self, fn, *args, **kwargs) -> Future:
-        return self._pool.submit(fn, *args, **kwargs)
-
-    def shutdown(self) -> None:
-        self._pool.shutdown(wait=False, cancel_futures=True)
-
-    @property
-    def workers(self) -> int:
-        return self._n
+        super().__init__(ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_cap_blas), max_workers)
 
 
 class DaskRunner(Runner):

@@ -11,6 +11,7 @@ import copy
 import itertools
 import json
 import logging
+import math
 import shutil
 import threading
 import traceback
@@ -19,7 +20,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from core import presets
-from core.results import write_json_atomic
+from core.fileio import write_json_atomic
 
 from . import tasks
 from .runner import Runner, make_runner
@@ -77,7 +78,33 @@ class JobService:
         return str(self.settings.cache_dir)
 
     # -- submission -----------------------------------------------------------------------------
+    def _too_long(self, case: Case) -> str | None:
+        """Why a case has more time steps than ``max_time_steps`` allows, or None.
+
+        Counted as the engine does (until the last axle has left the deck, plus the free-vibration
+        time); a modal-file bridge's length is known only from its file, so it is not counted here.
+        """
+        from core.errors import CaseError
+        from core.solver import crossing_duration_s
+
+        length = getattr(case.bridge, "length", None)
+        if length is None:
+            return None
+        try:
+            vehicles = [v.to_core() for v in case.vehicles]
+            duration = crossing_duration_s(length, vehicles, [v.linear_model() for v in vehicles])
+        except (CaseError, ValueError):
+            return None  # the engine reports it in the job, naming the field
+        n_steps = math.ceil((duration + case.solver.free_vibration_time) / case.solver.time_step - 1e-9) + 1
+        if n_steps > self.settings.max_time_steps:
+            return (f"{n_steps} time steps exceed the limit of {self.settings.max_time_steps} "
+                    "(AXLELOAD_MAX_TIME_STEPS); use a larger time step or a shorter free_vibration_time")
+        return None
+
     def submit_case(self, case: Case) -> JobRecord:
+        too_long = self._too_long(case)
+        if too_long:
+            raise InputError("solver.time_step", too_long)
         data = case.model_dump(mode="json")
         job = self.store.create("simulate", {"case": data})
         self._launch(job.id, tasks.run_case_task, data, str(self.job_dir(job.id)), self.cache_dir,
@@ -166,14 +193,18 @@ class JobService:
                     case.setdefault("road", {})["seed"] = seed
                     if case.get("identification") is not None:
                         case["identification"].setdefault("noise", {})["seed"] = seed
+                label = ", ".join(f"{p}={v!r}" for p, v in zip(paths, combo))
                 try:
-                    Case.model_validate(case)
+                    model = Case.model_validate(case)
                 except ValidationError as exc:
                     err = exc.errors()[0]
                     where = ".".join(str(p) for p in err["loc"])
-                    label = ", ".join(f"{p}={v!r}" for p, v in zip(paths, combo))
                     raise InputError(f"grid.{paths[0]}" if len(paths) == 1 else "grid",
                                      f"case ({label}) is invalid: {where}: {err['msg']}") from None
+                too_long = self._too_long(model)
+                if too_long:
+                    raise InputError(f"grid.{paths[0]}" if len(paths) == 1 else "grid",
+                                     f"case ({label}) is invalid: solver.time_step: {too_long}")
                 cases.append({"values": dict(zip(paths, combo)) | ({"seed": seed} if seed is not None else {}),
                               "case": case})
         return cases

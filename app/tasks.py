@@ -71,7 +71,7 @@ def _summary(result: dict) -> dict:
 
 
 def _write_result(result: dict, directory: Path, stem: str = "result") -> None:
-    from core.results import write_json_atomic
+    from core.fileio import write_json_atomic
 
     from .exports import result_arrays, write_npz_atomic
 

@@ -5,14 +5,11 @@ positive, dimensionless), acceleration (m/s², downward positive), forces (N, co
 """
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 
 RESULT_SCHEMA = "axleload.result/1"
 
@@ -162,17 +159,3 @@ def identification_summary(ident, true_axles, length_m: float, axle_entries: lis
     }
 
 
-def write_json_atomic(data: dict, path: str | os.PathLike) -> Path:
-    """Write ``data`` as JSON to ``path`` via a temporary file, so a failure leaves no partial file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, allow_nan=False)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path

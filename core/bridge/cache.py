@@ -39,7 +39,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 import threading
 import time
 from collections import OrderedDict
@@ -48,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from ..fileio import atomic_write
 from .base import ModalModel
 
 __all__ = [
@@ -372,20 +372,7 @@ def _write_entry(path: Path, key: str, model) -> None:
         _META_CLASS: np.array(f"{cls.__module__}:{cls.__qualname__}"),
         _META_CHECKSUM: np.array(_checksum(arrays)),
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays, **meta)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    atomic_write(path, lambda fh: np.savez(fh, **arrays, **meta))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -29,7 +29,6 @@ import json
 import logging
 import math
 import os
-import tempfile
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Mapping
@@ -39,6 +38,7 @@ import scipy.sparse as sp
 from scipy.interpolate import make_interp_spline
 
 from ..errors import CaseError
+from ..fileio import atomic_write
 from .base import ModalModel
 
 __all__ = [
@@ -974,52 +974,6 @@ def _serialise(data: dict, suffix: str, fh) -> None:
                     row += [_float_text(v) for v in strain[:, iy, ix]]
                 writer.writerow(row)
     fh.write(text.getvalue().encode("utf-8"))
-
-
-def _new_file_mode(path: Path) -> int:
-    """Permissions for a file replacing ``path``: the old file's, else 0o666 less the umask."""
-    try:
-        return path.stat().st_mode & 0o7777
-    except OSError:
-        pass
-    umask = None
-    try:
-        with open("/proc/self/status", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    umask = int(line.split()[1], 8)
-                    break
-    except (OSError, ValueError):
-        pass
-    if umask is None:  # no procfs: read it the classic way (briefly sets it)
-        umask = os.umask(0o022)
-        os.umask(umask)
-    return 0o666 & ~umask
-
-
-def atomic_write(path, write) -> Path:
-    """Write a file atomically: ``write(binary_file)`` fills a temporary file that replaces ``path``.
-
-    The temporary file lives in the target directory (so that :func:`os.replace` is atomic) and
-    is removed if ``write`` raises, leaving any previous ``path`` untouched.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, _new_file_mode(path))  # mkstemp creates the file private (0o600)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
 
 
 def write_modes(model_or_grid_data, path, x=None, y=None, *, strain: bool | None = None) -> Path:
