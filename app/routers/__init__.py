@@ -1,0 +1,43 @@
+"""The API's routers, and the route class they share.
+
+:class:`FieldLocRoute` points a validation error at its field: a model-level check (a pydantic
+``model_validator``) can only report at the model's own location, so the schema's checks start
+their message with the dotted path of the offending field (``"stations.0: ... is off the deck"``);
+the route appends that path to the error's ``loc``, so ``detail[*].loc`` always names the field.
+"""
+from __future__ import annotations
+
+import re
+
+from fastapi.exceptions import RequestValidationError
+from fastapi.routing import APIRoute
+
+_FIELD_PREFIX = re.compile(r"^(?:Value error, )?([A-Za-z_]\w*(?:\.\w+)*): ")
+
+
+def with_field_locs(errors) -> list[dict]:
+    """Errors whose message starts with ``field.path:`` get that path appended to their ``loc``."""
+    out = []
+    for err in errors:
+        match = _FIELD_PREFIX.match(str(err.get("msg", ""))) if err.get("type") == "value_error" else None
+        if match:
+            path = tuple(int(p) if p.isdigit() else p for p in match.group(1).split("."))
+            loc = tuple(err.get("loc", ()))
+            if loc[-len(path):] != path:
+                err = {**err, "loc": (*loc, *path)}
+        out.append(err)
+    return out
+
+
+class FieldLocRoute(APIRoute):
+    def get_route_handler(self):
+        handler = super().get_route_handler()
+
+        async def route_handler(request):
+            try:
+                return await handler(request)
+            except RequestValidationError as exc:
+                raise RequestValidationError(with_field_locs(exc.errors()), body=exc.body,
+                                             endpoint_ctx=getattr(exc, "endpoint_ctx", None)) from None
+
+        return route_handler

@@ -13,8 +13,9 @@ from core.solver import Station
 
 from ..deps import SettingsDep
 from ..schemas import Bridge, StationSpec
+from . import FieldLocRoute
 
-router = APIRouter(prefix="/api/bridges", tags=["bridges"])
+router = APIRouter(prefix="/api/bridges", tags=["bridges"], route_class=FieldLocRoute)
 
 
 class Grid(BaseModel):

@@ -14,9 +14,10 @@ from core.measurements import read_records
 from ..api_models import Job
 from ..deps import ServiceDep, SettingsDep
 from ..schemas import Case
+from . import FieldLocRoute
 from .jobs import _created
 
-router = APIRouter(prefix="/api", tags=["identify"])
+router = APIRouter(prefix="/api", tags=["identify"], route_class=FieldLocRoute)
 
 
 @router.post("/identify", response_model=Job, status_code=201,

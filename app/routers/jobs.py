@@ -11,8 +11,9 @@ from ..deps import ServiceDep
 from ..exports import csv_rows, read_npz
 from ..schemas import Case, Sweep
 from ..store import STATUSES
+from . import FieldLocRoute
 
-router = APIRouter(prefix="/api", tags=["jobs"])
+router = APIRouter(prefix="/api", tags=["jobs"], route_class=FieldLocRoute)
 
 
 def _created(job, response: Response) -> Job:
@@ -35,7 +36,8 @@ def submit_sweep(sweep: Sweep, service: ServiceDep, response: Response) -> Job:
 def list_jobs(service: ServiceDep, offset: int = Query(0, ge=0), limit: int = Query(50, ge=1, le=1000),
               status_: Literal[STATUSES] | None = Query(None, alias="status")) -> JobPage:
     items, total = service.list(offset=offset, limit=limit, status=status_)
-    return JobPage(items=[Job.of(j) for j in items], total=total, offset=offset, limit=min(limit, len(items) or limit))
+    return JobPage(items=[Job.of(j) for j in items], total=total, offset=offset,
+                   limit=min(limit, service.settings.page_size_limit))
 
 
 def _job(service, job_id: str):

@@ -1,0 +1,88 @@
+"""Health, presets, bridge modes and influence surfaces, and the OpenAPI schema."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core import __version__, presets
+
+
+def test_health(api):
+    with api() as client:
+        assert client.get("/api/health").json() == {"status": "ok", "version": __version__, "executor": "inline"}
+
+
+def test_presets(api):
+    with api() as client:
+        listing = client.get("/api/presets").json()
+        assert len(listing) == 15
+        assert [p["name"] for p in listing] == presets.names()
+        assert listing[0] == {"name": "baseline", "description": presets.describe("baseline"),
+                              "href": "/api/presets/baseline"}
+        baseline = client.get("/api/presets/baseline").json()
+        assert baseline == presets.preset("baseline")
+        assert baseline["bridge"]["kind"] == "plate" and baseline["identification"]["stations"] == ["S5"]
+        two = client.get(listing[-1]["href"]).json()
+        assert len(two["vehicles"]) == 2
+        assert client.get("/api/presets/nope").status_code == 404
+
+
+def test_modes_on_a_grid(api, small_case):
+    bridge = small_case()["bridge"]
+    with api() as client:
+        resp = client.post("/api/bridges/modes", json={"bridge": bridge, "grid": {"nx": 13, "ny": 9}})
+        assert resp.status_code == 200, resp.text
+        modes = resp.json()
+        freqs = modes["frequencies_hz"]
+        assert len(freqs) == 8 and freqs == sorted(freqs) and freqs[0] == pytest.approx(9.06, rel=0.02)
+        shapes = np.asarray(modes["shapes"])
+        assert shapes.shape == (8, 9, 13)
+        assert modes["x"][0] == 0.0 and modes["x"][-1] == 12.0 and modes["y"][-1] == 8.0
+        assert np.allclose(shapes[:, :, 0], 0.0, atol=1e-9) and np.allclose(shapes[:, :, -1], 0.0, atol=1e-9)
+        assert np.abs(shapes[0]).max() > 0
+        # The same bridge again comes from the modes cache: same numbers.
+        assert client.post("/api/bridges/modes", json={"bridge": bridge, "grid": {"nx": 13, "ny": 9}}).json() == modes
+        _bad = client.post("/api/bridges/modes", json={"bridge": dict(bridge, n_modes=0)})
+        assert _bad.status_code == 422 and ["body", "bridge", "plate", "n_modes"] in [e["loc"] for e in
+                                                                                    _bad.json()["detail"]]
+
+
+def test_influence_surface(api, small_case):
+    bridge = small_case()["bridge"]
+    with api() as client:
+        resp = client.post("/api/bridges/influence", json={
+            "bridge": bridge, "station": {"name": "S5", "x": 6.0, "y": 4.0}, "grid": {"nx": 25, "ny": 17}})
+        assert resp.status_code == 200, resp.text
+        surface = resp.json()
+        values = np.asarray(surface["values"])
+        assert values.shape == (17, 25) and np.isfinite(values).all()
+        assert len(surface["x"]) == 25 and len(surface["y"]) == 17
+        # A unit load deflects the deck most near the station itself, none at the supports.
+        i, j = np.unravel_index(np.argmax(values), values.shape)
+        assert abs(surface["x"][j] - 6.0) <= 1.0 and abs(surface["y"][i] - 4.0) <= 1.5
+        assert np.allclose(values[:, 0], 0.0, atol=1e-12 + 1e-6 * values.max())
+
+        off = client.post("/api/bridges/influence", json={"bridge": bridge, "station": {"name": "X", "x": 20.0}})
+        assert off.status_code == 422
+        assert any("station" in e["loc"] for e in off.json()["detail"])
+        assert "off the deck" in off.json()["detail"][0]["msg"]
+
+
+def test_openapi_documents_the_case_schema_with_units(api):
+    with api() as client:
+        spec = client.get("/openapi.json").json()
+    schemas = spec["components"]["schemas"]
+    assert {"Case", "Sweep", "Job", "JobPage", "PlateBridge", "SdofVehicle", "Solver"} <= set(schemas)
+    assert set(schemas["Case"]["properties"]) >= {"bridge", "vehicles", "road", "stations", "solver",
+                                                  "identification"}
+    plate = schemas["PlateBridge"]["properties"]
+    assert "(m)" in plate["length"]["description"] and "(m)" in plate["thickness"]["description"]
+    assert "(Pa)" in plate["elastic_modulus"]["description"]
+    assert "(s)" in schemas["Solver"]["properties"]["time_step"]["description"]
+    assert "(m/s)" in schemas["SdofVehicle"]["properties"]["speed"]["description"]
+    assert "(kg)" in schemas["SdofVehicle"]["properties"]["mass"]["description"]
+    paths = spec["paths"]
+    assert {"/api/jobs", "/api/jobs/{job_id}", "/api/jobs/{job_id}/result", "/api/sweeps", "/api/identify",
+            "/api/bridges/modes", "/api/bridges/influence", "/api/health", "/api/presets"} <= set(paths)
+    body = paths["/api/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
+    assert body["$ref"].endswith("/Case")
