@@ -57,7 +57,7 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
     @app.exception_handler(InputError)
     async def _input_error(_request: Request, exc: InputError):
         return JSONResponse(status_code=422, content={"detail": [
-            {"loc": ["body", *exc.field.split(".")], "msg": exc.message, "type": "value_error"}]})
+            {"loc": ["body", *exc.loc], "msg": exc.message, "type": "value_error"}]})
 
     for router in (system.router, jobs.router, identify.router, bridges.router):
         app.include_router(router)

@@ -34,11 +34,23 @@ SWEEP_SCHEMA = "axleload.sweep/1"
 
 
 class InputError(ValueError):
-    """A request that is well-formed JSON but cannot be run; ``field`` names the offending part."""
+    """A request that is well-formed JSON but cannot be run; ``field`` names the offending part.
 
-    def __init__(self, field: str, message: str):
+    ``loc`` is the field as a path of keys (default: ``field`` split at its dots); a sweep's grid
+    entry keeps its dotted key whole: ``("grid", "vehicles.0.speed")``.
+    """
+
+    def __init__(self, field: str, message: str, loc: tuple | None = None):
         self.field, self.message = field, message
+        self.loc = tuple(loc) if loc is not None else tuple(field.split("."))
         super().__init__(f"{field}: {message}")
+
+
+def _grid_error(paths: list[str], message: str) -> InputError:
+    """An invalid sweep case, blamed on the grid entry when there is only one."""
+    if len(paths) == 1:
+        return InputError(f"grid.{paths[0]}", message, loc=("grid", paths[0]))
+    return InputError("grid", message)
 
 
 def _error_text(exc: BaseException) -> str:
@@ -159,12 +171,22 @@ class JobService:
         except Exception as err:  # a Dask future of a lost worker, for one
             exc = err
         if exc is None:
-            self.store.finish(job_id, "successful", "done", summary=future.result())
+            if not self.store.finish(job_id, "successful", "done", summary=future.result()):
+                # Dismissed (or deleted) while the worker was writing: its files are not wanted.
+                self._discard_results(job_id)
         elif isinstance(exc, tasks.JobCancelled):
             pass  # already dismissed
         else:
             log.info("job %s failed: %s", job_id, exc)
             self.store.finish(job_id, "failed", "failed", error=_error_text(exc))
+
+    def _discard_results(self, job_id: str) -> None:
+        status = self.store.status(job_id)
+        if status is None:
+            shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
+        elif status == "dismissed":
+            for suffix in ("json", "npz"):
+                self.result_file(job_id, suffix).unlink(missing_ok=True)
 
     # -- sweeps ---------------------------------------------------------------------------------
     def expand_sweep(self, sweep: Sweep) -> list[dict]:
@@ -188,7 +210,8 @@ class JobService:
                     try:
                         presets.set_path(case, path, value)
                     except (KeyError, IndexError, ValueError, TypeError):
-                        raise InputError(f"grid.{path}", "this path does not exist in the base case") from None
+                        raise InputError(f"grid.{path}", "this path does not exist in the base case",
+                                         loc=("grid", path)) from None
                 if seed is not None:
                     case.setdefault("road", {})["seed"] = seed
                     if case.get("identification") is not None:
@@ -199,12 +222,10 @@ class JobService:
                 except ValidationError as exc:
                     err = exc.errors()[0]
                     where = ".".join(str(p) for p in err["loc"])
-                    raise InputError(f"grid.{paths[0]}" if len(paths) == 1 else "grid",
-                                     f"case ({label}) is invalid: {where}: {err['msg']}") from None
+                    raise _grid_error(paths, f"case ({label}) is invalid: {where}: {err['msg']}") from None
                 too_long = self._too_long(model)
                 if too_long:
-                    raise InputError(f"grid.{paths[0]}" if len(paths) == 1 else "grid",
-                                     f"case ({label}) is invalid: solver.time_step: {too_long}")
+                    raise _grid_error(paths, f"case ({label}) is invalid: solver.time_step: {too_long}")
                 cases.append({"values": dict(zip(paths, combo)) | ({"seed": seed} if seed is not None else {}),
                               "case": case})
         return cases
@@ -276,13 +297,14 @@ class JobService:
     def delete(self, job_id: str) -> tuple[str, JobRecord]:
         """Cancel an unfinished job (→ dismissed) or delete a finished one; returns (action, record)."""
         job = self._require(job_id)
-        if not job.finished:
-            self.store.finish(job_id, "dismissed", "dismissed by the user")
+        # finish() only moves an unfinished job; if it finished meanwhile, it is deleted instead.
+        if not job.finished and self.store.finish(job_id, "dismissed", "dismissed by the user"):
             with self._lock:
                 pending = self._futures.get(job_id)
             for f in pending if isinstance(pending, list) else [pending] if pending is not None else []:
                 f.cancel()
             return "dismissed", self.store.get(job_id)
+        job = self._require(job_id)
         self.store.delete(job_id)
         shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
         return "deleted", job

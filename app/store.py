@@ -7,6 +7,8 @@ parameters (so a job can be rerun).
 from __future__ import annotations
 
 import json
+import os
+import socket
 import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -31,7 +33,30 @@ jobs = sa.Table(
     sa.Column("created_at", sa.DateTime(timezone=True), nullable=False, index=True),
     sa.Column("started_at", sa.DateTime(timezone=True), nullable=True),
     sa.Column("finished_at", sa.DateTime(timezone=True), nullable=True),
+    sa.Column("owner", sa.String(300), nullable=True),  # "host:pid:store" of the service that runs it
 )
+
+_LIVE_STORES: set[str] = set()  # stores open in this process
+
+
+def _alive(owner: str | None) -> bool:
+    """Whether the service that owns a job still runs (knowable on this host only)."""
+    try:
+        host, pid, token = owner.rsplit(":", 2)
+        pid = int(pid)
+    except (AttributeError, ValueError):
+        return False
+    if host != socket.gethostname():
+        return True  # another machine's service: not ours to judge
+    if pid == os.getpid():
+        return token in _LIVE_STORES
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # exists, owned by another user
+    return True
 
 
 def _now() -> datetime:
@@ -90,15 +115,19 @@ class JobStore:
         self.url = url
         self.engine = make_engine(url)
         _metadata.create_all(self.engine)
+        self.owner = f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:12]}"
+        _LIVE_STORES.add(self.owner.rsplit(":", 1)[1])
 
     def dispose(self) -> None:
+        _LIVE_STORES.discard(self.owner.rsplit(":", 1)[1])
         self.engine.dispose()
 
     def create(self, kind: str, params: dict, message: str = "accepted") -> JobRecord:
         job_id = uuid.uuid4().hex
         with self.engine.begin() as conn:
             conn.execute(jobs.insert().values(id=job_id, kind=kind, status="accepted", progress=0.0,
-                                              message=message, params=json.dumps(params), created_at=_now()))
+                                              message=message, params=json.dumps(params), created_at=_now(),
+                                              owner=self.owner))
         return self.get(job_id)
 
     def get(self, job_id: str) -> JobRecord | None:
@@ -157,10 +186,19 @@ class JobStore:
             conn.execute(jobs.delete().where(jobs.c.id == job_id))
 
     def interrupt_unfinished(self) -> int:
-        """At start-up: jobs left accepted or running by a previous process cannot finish; fail them."""
+        """At start-up: jobs whose service process has died cannot finish; mark them failed.
+
+        Jobs of other live service processes sharing this database are left alone.
+        """
+        with self.engine.connect() as conn:
+            rows = conn.execute(sa.select(jobs.c.id, jobs.c.owner).where(
+                jobs.c.status.in_(("accepted", "running")))).all()
+        dead = [r.id for r in rows if r.owner != self.owner and not _alive(r.owner)]
+        if not dead:
+            return 0
         with self.engine.begin() as conn:
             return conn.execute(
-                jobs.update().where(jobs.c.status.in_(("accepted", "running"))).values(
+                jobs.update().where(jobs.c.id.in_(dead)).where(jobs.c.status.in_(("accepted", "running"))).values(
                     status="failed", message="interrupted by a restart of the service",
                     error="the service restarted before this job finished; resubmit it", finished_at=_now())
             ).rowcount

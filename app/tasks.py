@@ -34,9 +34,13 @@ def _store(url: str):
 
 
 class _Progress:
-    """Progress callback for the engine: writes to the job record at most every 0.2 s / 2 %."""
+    """Progress callback for the engine: writes to the job record at most every 0.2 s / 2 %.
 
-    def __init__(self, db_url: str | None, job_id: str | None, start: float = 0.0, span: float = 100.0):
+    The engine's loop maps to 0–95 %: identification and writing the result come after it, and
+    100 % is set only when the job is recorded successful.
+    """
+
+    def __init__(self, db_url: str | None, job_id: str | None, start: float = 0.0, span: float = 95.0):
         self.store = _store(db_url) if db_url and job_id else None
         self.job_id, self.start, self.span = job_id, start, span
         self._last_t, self._last_p = 0.0, -100.0

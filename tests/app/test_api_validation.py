@@ -71,9 +71,9 @@ def test_not_json_and_too_many_time_steps(api, small_case):
 
 @pytest.mark.parametrize("grid, fields", [
     pytest.param({"vehicles.0.speed": [5, 10, 15, 20]}, ("grid",), id="too-many-cases"),
-    pytest.param({"vehicles.3.speed": [5]}, ("grid", "vehicles", "3", "speed"), id="no-such-vehicle"),
-    pytest.param({"vehicles.0.wings": [2]}, ("grid", "vehicles", "0", "wings"), id="no-such-field"),
-    pytest.param({"vehicles.0.speed": [10, -1]}, ("grid", "vehicles", "0", "speed"), id="invalid-value"),
+    pytest.param({"vehicles.3.speed": [5]}, ("grid", "vehicles.3.speed"), id="no-such-vehicle"),
+    pytest.param({"vehicles.0.wings": [2]}, ("grid", "vehicles.0.wings"), id="no-such-field"),
+    pytest.param({"vehicles.0.speed": [10, -1]}, ("grid", "vehicles.0.speed"), id="invalid-value"),
 ])
 def test_bad_sweep_is_422_naming_the_grid(api, small_case, grid, fields):
     with api(max_sweep_cases=3) as client:
