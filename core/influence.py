@@ -560,6 +560,16 @@ def _modal_history(values, n_modes: int, name: str) -> np.ndarray:
     return arr
 
 
+def _modal_response(bridge, station, history, name: str, weights: np.ndarray, response: str,
+                    strain_formula: str) -> np.ndarray:
+    """``−Σ_j s_j w_j h_j(t)``: a modal history weighted per mode and read at a station."""
+    _check_options(response, None, strain_formula)
+    xs, ys = _station_point(bridge, station)
+    h = _modal_history(history, bridge.n_modes, name)
+    s = _station_modal_row(bridge, xs, ys, response, strain_formula)
+    return -(h @ (s * weights))
+
+
 def inertia_response(bridge: ModalModel, station: Station, modal_acceleration, response: str = "deflection",
                      strain_formula: str = "exact") -> np.ndarray:
     """Station response caused by the bridge's own inertia forces (modal form).
@@ -581,11 +591,8 @@ def inertia_response(bridge: ModalModel, station: Station, modal_acceleration, r
     ndarray, shape (n_t,)
         Deflection (m) or strain (−).
     """
-    _check_options(response, None, strain_formula)
-    xs, ys = _station_point(bridge, station)
-    qdd = _modal_history(modal_acceleration, bridge.n_modes, "modal_acceleration")
-    s = _station_modal_row(bridge, xs, ys, response, strain_formula)
-    return -(qdd @ (s / bridge.omegas**2))
+    return _modal_response(bridge, station, modal_acceleration, "modal_acceleration", 1.0 / bridge.omegas**2,
+                           response, strain_formula)
 
 
 def damping_response(bridge: ModalModel, station: Station, modal_velocity, response: str = "deflection",
@@ -608,12 +615,8 @@ def damping_response(bridge: ModalModel, station: Station, modal_velocity, respo
     ndarray, shape (n_t,)
         Deflection (m) or strain (−).
     """
-    _check_options(response, None, strain_formula)
-    xs, ys = _station_point(bridge, station)
-    qd = _modal_history(modal_velocity, bridge.n_modes, "modal_velocity")
-    s = _station_modal_row(bridge, xs, ys, response, strain_formula)
-    omegas = bridge.omegas
-    return -(qd @ (s * 2.0 * np.asarray(bridge.damping_ratios, dtype=float) / omegas))
+    weights = 2.0 * np.asarray(bridge.damping_ratios, dtype=float) / bridge.omegas  # 2ξω/ω²
+    return _modal_response(bridge, station, modal_velocity, "modal_velocity", weights, response, strain_formula)
 
 
 def inertia_response_fe(plate_model: PlateModel, station: Station, modal_acceleration, response: str = "deflection",

@@ -72,6 +72,7 @@ constant slope of the interpolant. :func:`smooth_profile` is zero everywhere.
 """
 from __future__ import annotations
 
+import abc
 import functools
 import logging
 import math
@@ -402,7 +403,7 @@ def _node_transform(spec: RoughnessSpec) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 # Profiles
 # --------------------------------------------------------------------------------------------
-class RoadProfile:
+class RoadProfile(abc.ABC):
     """A road profile defined on ``[x_min, x_max]`` (m).
 
     Subclasses implement :meth:`evaluate`. All evaluations accept any array shape and return
@@ -430,6 +431,7 @@ class RoadProfile:
                 f"[{self.x_min}, {self.x_max}] m ({bad.size} point(s) outside)")
         return x
 
+    @abc.abstractmethod
     def evaluate(self, x) -> tuple[np.ndarray, np.ndarray]:
         """Elevation (m, upward positive) and slope dr/dx (dimensionless) at ``x`` (m).
 
@@ -438,7 +440,6 @@ class RoadProfile:
         ValueError
             When any ``x`` is outside ``[x_min, x_max]`` (or NaN).
         """
-        raise NotImplementedError
 
     def elevation(self, x) -> np.ndarray:
         """Elevation r(x) (m, upward positive) at positions ``x`` (m); see :meth:`evaluate`."""
