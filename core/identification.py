@@ -423,7 +423,7 @@ def choose_lambda_per_step(problem: _Problem, rule: str, grid: np.ndarray | None
     sv, beta, outside = _per_step_spectra(problem)
     grid = np.logspace(-12, 1, 79) if grid is None else grid
     s2 = sv**2
-    n_rows = problem.on.sum() * 0 + problem.R.size
+    n_rows = problem.R.size  # every record sample; those with no axle on the deck are pure residual
     res, sol, gcv = [], [], []
     for lam in grid:
         filt = np.where(s2 > 0, s2 / (s2 + lam), 0.0)
