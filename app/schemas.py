@@ -258,11 +258,16 @@ class Road(_Model):
     n_max: float = Field(3.0, gt=0, le=100, description="Highest spatial frequency (cycle/m)")
     seed: int | None = Field(None, ge=0, description="Random seed (same seed → same road)")
     profile: UserProfile | None = Field(None, description="A measured profile instead of a random one")
+    tracks: Literal["same", "independent"] = Field(
+        "same", description="'same': one profile under every wheel path; 'independent': each lateral wheel "
+                            "path gets its own random profile (same spectrum, seed derived from its position)")
 
     @model_validator(mode="after")
     def _check(self):
         if self.n_min >= self.n_max:
             raise ValueError("n_min: must be below n_max")
+        if self.profile is not None and self.tracks == "independent":
+            raise ValueError("tracks: 'independent' needs a random road; a given profile lies under every wheel")
         if self.profile is None:
             try:
                 roughness_coefficient(self.roughness)
@@ -274,7 +279,7 @@ class Road(_Model):
         if self.profile is not None:
             return profile_from_samples(self.profile.x, self.profile.elevation)
         return RoughnessSpec(phi0_m3=roughness_coefficient(self.roughness), n_min=self.n_min,
-                             n_max=self.n_max, seed=self.seed)
+                             n_max=self.n_max, seed=self.seed, independent_tracks=self.tracks == "independent")
 
 
 class StationSpec(_Model):

@@ -73,6 +73,7 @@ constant slope of the interpolant. :func:`smooth_profile` is zero everywhere.
 from __future__ import annotations
 
 import abc
+import dataclasses
 import functools
 import logging
 import math
@@ -212,6 +213,9 @@ class RoughnessSpec:
     grid_step : float or None
         Upper bound on the interpolation node spacing h (m). ``None`` → ``0.15 / n_max``
         (0.05 m for the default band). The actual spacing is :attr:`node_spacing`.
+    independent_tracks : bool
+        False (default): the same profile under every wheel path. True: each lateral wheel path
+        gets its own, independent profile (same spectrum), from :meth:`for_track`.
 
     Raises
     ------
@@ -226,6 +230,7 @@ class RoughnessSpec:
     seed: int | None = None
     delta_n: float | None = None
     grid_step: float | None = None
+    independent_tracks: bool = False
 
     def __post_init__(self):
         phi0 = self.phi0_m3
@@ -257,6 +262,19 @@ class RoughnessSpec:
         elif isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer or None, got {seed!r}")
         object.__setattr__(self, "seed", int(seed))
+
+    def for_track(self, y_m: float) -> "RoughnessSpec":
+        """The spec of the wheel path at lateral position ``y_m`` (m).
+
+        With ``independent_tracks`` the seed is derived from this spec's seed and the path's
+        position (to the millimetre), so a given path always sees the same road whatever other
+        vehicles are on the deck; otherwise this spec itself.
+        """
+        if not self.independent_tracks:
+            return self
+        seed = int(np.random.SeedSequence([self.seed, int(round(float(y_m) * 1000.0)) + 2**31])
+                   .generate_state(1)[0])
+        return dataclasses.replace(self, seed=seed, independent_tracks=False)
 
     @classmethod
     def from_roughness(cls, roughness, **kwargs) -> "RoughnessSpec":

@@ -271,8 +271,16 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
         phi[on] = bridge.shapes(xs, ys)
         vdphi[on] = bridge.shapes(xs, ys, dx_order=1) * v_c[on][:, None]
 
-    profile = _road_profile(road, float(x_c.min()), float(x_c.max()))
-    r, slope = profile.evaluate(x_c)
+    profiles = {}  # lateral wheel path (m) → its profile
+    r, slope = np.empty_like(x_c), np.empty_like(x_c)
+    for y in np.unique(contacts.y_m):
+        cols = contacts.y_m == y
+        track = road.for_track(y) if isinstance(road, RoughnessSpec) else road
+        key = track.seed if isinstance(track, RoughnessSpec) else None
+        if key not in profiles:
+            profiles[key] = _road_profile(track, float(x_c.min()), float(x_c.max()))
+        r[:, cols], slope[:, cols] = profiles[key].evaluate(x_c[:, cols])
+    profile = next(iter(profiles.values()))
     rd = slope * v_c
 
     n_v = contacts.mass.shape[0]
@@ -318,8 +326,20 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(z))):
         raise CaseError("solver.time_step", "the time integration diverged; reduce the time step")
 
-    return _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::2], y_c[::2],
-                            phi[::2], forces, released, q, qd, qdd, z, profile)
+    result = _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::2], y_c[::2],
+                              phi[::2], forces, released, q, qd, qdd, z, profile)
+    result.extra["road"] = _road_info(road)
+    return result
+
+
+def _road_info(road) -> dict:
+    """What road was used, for the result (a random road with its seed, so it can be reproduced)."""
+    if isinstance(road, RoughnessSpec):
+        return {"kind": "smooth" if road.is_smooth else "random", "phi0_m3": road.phi0_m3, "n_min": road.n_min,
+                "n_max": road.n_max, "seed": road.seed, "independent_tracks": road.independent_tracks}
+    if road is None:
+        return {"kind": "smooth"}
+    return {"kind": "profile", "x_min": float(road.x_min), "x_max": float(road.x_max)}
 
 
 def _road_profile(road, x_lo: float, x_hi: float) -> RoadProfile:

@@ -107,3 +107,27 @@ def test_acceleration_moves_the_axles():
     t = res.time_s
     assert res.axles[0].position_x_m == pytest.approx(10.0 * t + t**2)
     assert res.time_s[-1] == pytest.approx((-10 + np.sqrt(100 + 4 * 20)) / 2, abs=1e-3)
+
+
+def test_independent_wheel_tracks():
+    """Same profile under both wheels by default; independent tracks give each path its own road."""
+    from core.road import RoughnessSpec
+
+    spec = dict(phi0_m3=20e-6, seed=4)
+    vehicle = QuarterCar(sprung_mass_kg=4500.0, unsprung_mass_kg=500.0, suspension_stiffness_n_m=1e6,
+                         suspension_damping_ns_m=1e4, tyre_stiffness_n_m=3.5e6, speed_m_s=10.0,
+                         lateral_position_m=3.0, track_m=2.0, start_position_m=-5.0)
+    settings = SolverSettings(time_step_s=0.001, integrator="newmark")
+    same = simulate(RIGID, [vehicle], RoughnessSpec(**spec), [], settings)
+    indep = simulate(RIGID, [vehicle], RoughnessSpec(**spec, independent_tracks=True), [], settings)
+    assert not np.allclose(same.axles[0].true_force_n, indep.axles[0].true_force_n)
+    assert indep.extra["road"]["independent_tracks"] and same.extra["road"]["seed"] == 4
+    # A path keeps its road whatever else is on the deck: a second vehicle in another lane changes nothing.
+    other = SDOFVehicle(mass_kg=1000.0, stiffness_n_m=1e5, speed_m_s=10.0, lateral_position_m=15.0,
+                        start_position_m=-30.0)
+    both = simulate(RIGID, [vehicle, other], RoughnessSpec(**spec, independent_tracks=True), [], settings)
+    n = indep.time_s.size
+    assert np.allclose(both.axles[0].true_force_n[:n], indep.axles[0].true_force_n, rtol=1e-6, atol=1e-3)
+    # The two wheels' spec seeds differ, and each is reproducible.
+    s = RoughnessSpec(**spec, independent_tracks=True)
+    assert s.for_track(2.0).seed != s.for_track(4.0).seed == s.for_track(4.0).seed
