@@ -18,7 +18,7 @@ RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin axleload
 # Dependencies first (a layer that survives code changes), then the code.
 COPY pyproject.toml README.md ./
 RUN mkdir -p core app && touch core/__init__.py app/__init__.py \
-    && pip install . && pip uninstall -y axleload
+    && pip install ".[postgres]" && pip uninstall -y axleload
 COPY core ./core
 COPY app ./app
 COPY static ./static
