@@ -27,20 +27,23 @@ def fryba_deflection(x, t, v, n_terms):
     return 2 * P * L**3 / (np.pi**4 * EI) * total
 
 
+@pytest.mark.parametrize("corrected", [False, True])
 @pytest.mark.parametrize("alpha", [0.05, 0.1, 0.5, 1.25])
-def test_moving_force_matches_fryba_whole_history(alpha):
+def test_moving_force_matches_fryba_whole_history(alpha, corrected):
     v = alpha * 2 * F1 * L
     n_modes = 8
     beam = BeamSpec(length_m=L, flexural_rigidity_nm2=EI, mass_per_length_kg_m=MU, damping_ratio=0.0,
                     n_modes=n_modes).build()
     dt = min(2e-4, 0.01 * L / v)
     res = simulate(beam, [MovingForce(load_n=P, speed_m_s=v)], None, [Station("q", L / 4), Station("m", L / 2)],
-                   SolverSettings(time_step_s=dt, integrator="rk4"))
+                   SolverSettings(time_step_s=dt, integrator="rk4", static_correction=corrected))
     static = P * L**3 / (48 * EI)
     t = res.time_s
     inside = t <= L / v  # the closed form holds while the force is on the span
     for name, x in (("q", L / 4), ("m", L / 2)):
-        expected = fryba_deflection(x, t[inside], v, n_modes)
+        # Plain modes match the same 8 terms of the series; with the static correction they must
+        # match the converged series (200 terms).
+        expected = fryba_deflection(x, t[inside], v, 200 if corrected else n_modes)
         got = res.stations[name].deflection_m[inside]
         assert np.max(np.abs(got - expected)) < 0.005 * static, name
 
