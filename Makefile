@@ -22,12 +22,13 @@ install: $(STAMP)
 run: $(STAMP)
 	$(BIN)/axleload serve
 
-# The PostgreSQL job-store tests run a real server: its Debian package, installed once (as root).
+# Tests use a real PostgreSQL server (job store) and a real Chromium (front end): Debian packages,
+# installed once (as root) when missing.
 system-deps:
-	@ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1 || { \
+	@{ ls /usr/lib/postgresql/*/bin/initdb && command -v chromium; } >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql >/dev/null; \
-	  else echo "PostgreSQL server tools missing: install the Debian package postgresql (as root)" >&2; exit 1; fi; }
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql chromium >/dev/null; \
+	  else echo "missing Debian packages postgresql and/or chromium: install them (as root)" >&2; exit 1; fi; }
 
 test: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q
