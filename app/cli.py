@@ -83,12 +83,36 @@ def _cmd_run(args) -> int:
     finally:
         progress.close()
     elapsed = time.perf_counter() - started
-    write_json_atomic(result.to_dict(), args.output)
-    print(_summary(result, elapsed, args.output))
+    data = result.to_dict()
+    write_json_atomic(data, args.output)
+    print(_summary(result, elapsed, args.output, data))
     return 0
 
 
-def _summary(result, elapsed_s: float, output) -> str:
+def _identification_lines(data: dict) -> list[str]:
+    """Identified loads in a result dictionary, one line per axle and per weighed vehicle."""
+    block = data["identification"]
+    lines = [f"identified by '{block['method']}' from {block['response']} at {', '.join(block['stations'])} "
+             f"(inertia: {block['inertia']}; noise {100 * block['noise']['level']:g} % {block['noise']['model']})"
+             if block.get("noise") else f"identified by '{block['method']}' from {block['response']}"]
+    for ax in data["axles"]:
+        text = f"  vehicle {ax['vehicle']} axle {ax['axle']}:"
+        if "error_percent" in ax:
+            text += f" error {ax['error_percent']:.2f} % (trimmed {ax['error_percent_trimmed']:.2f} %)"
+        if "static_weight" in ax:
+            text += f", static weight {ax['static_weight'] / 1e3:.2f} kN"
+            if "static_weight_error_percent" in ax:
+                text += f" ({ax['static_weight_error_percent']:+.2f} %)"
+        lines.append(text)
+    for v in block.get("vehicles", []):
+        text = f"  vehicle {v['vehicle']} gross weight {v['gross_weight'] / 1e3:.2f} kN"
+        if "error_percent" in v:
+            text += f" ({v['error_percent']:+.2f} %, COST 323 class {v['cost323_class'] or 'none'})"
+        lines.append(text)
+    return lines
+
+
+def _summary(result, elapsed_s: float, output, data: dict | None = None) -> str:
     lines = [f"simulated {result.time_s.size} steps ({result.time_s[-1]:.3f} s) in {elapsed_s:.3f} s",
              "bridge frequencies (Hz): " + ", ".join(f"{f:.2f}" for f in result.frequencies_hz[:6])
              + (" …" if result.frequencies_hz.size > 6 else "")]
@@ -103,6 +127,8 @@ def _summary(result, elapsed_s: float, output) -> str:
         if st.strain is not None:
             text += f", max strain {np.max(st.strain) * 1e6:.2f} µε"
         lines.append(text)
+    if data is not None and "identification" in data:
+        lines += _identification_lines(data)
     lines.append(f"result written to {output}")
     return "\n".join(lines)
 

@@ -316,3 +316,12 @@ def test_summary_counts_the_span_without_the_supports():
     result = SimpleNamespace(time_s=np.arange(5) * 0.1, frequencies_hz=np.array([9.0]), axles=[axle],
                              bridge_length_m=12.0, stations={})
     assert "on the bridge 5.00..5.00 kN" in _summary(result, 0.1, "r.json")
+
+
+def test_run_summary_reports_identification(tmp_path, capsys):
+    case = small_case()
+    case["identification"] = {"stations": ["S5"], "method": "crossing"}
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(tmp_path / "r.json")]) == 0
+    out = capsys.readouterr().out
+    assert "identified by 'crossing' from deflection at S5" in out
+    assert "static weight" in out and "COST 323 class" in out
