@@ -1,0 +1,75 @@
+// Fetch wrappers for the axleload web API. Every failure becomes an ApiError with the HTTP status
+// and, for 422 responses, the API's `detail` list ({loc, msg, type}).
+
+export class ApiError extends Error {
+  constructor(status, detail, message) {
+    super(message);
+    this.name = "ApiError";
+    this.status = status;
+    this.detail = detail;
+  }
+
+  /** The 422 validation messages as [{loc: [...], msg}] (empty for other errors). */
+  get fieldErrors() {
+    if (!Array.isArray(this.detail)) return [];
+    return this.detail.filter((d) => d && typeof d === "object" && "msg" in d);
+  }
+}
+
+function describe(status, statusText, detail) {
+  if (Array.isArray(detail)) {
+    return detail.map((d) => {
+      const loc = Array.isArray(d.loc) ? d.loc.filter((p) => p !== "body").join(".") : "";
+      return loc ? `${loc}: ${d.msg}` : String(d.msg ?? JSON.stringify(d));
+    }).join("\n");
+  }
+  if (typeof detail === "string" && detail) return detail;
+  return `HTTP ${status} ${statusText || ""}`.trim();
+}
+
+async function request(method, path, body) {
+  const init = {method, headers: {Accept: "application/json"}};
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  let resp;
+  try {
+    resp = await fetch(path, init);
+  } catch (err) {
+    throw new ApiError(0, null, `Cannot reach the server (${err.message}).`);
+  }
+  if (resp.status === 204) return null;
+  const text = await resp.text();
+  let data = null;
+  if (text) {
+    try {
+      data = JSON.parse(text);
+    } catch {
+      data = text;
+    }
+  }
+  if (!resp.ok) {
+    const detail = data && typeof data === "object" ? data.detail : data;
+    throw new ApiError(resp.status, detail, describe(resp.status, resp.statusText, detail));
+  }
+  return data;
+}
+
+export const api = {
+  health: () => request("GET", "/api/health"),
+  presets: () => request("GET", "/api/presets"),
+  preset: (name) => request("GET", `/api/presets/${encodeURIComponent(name)}`),
+  submitJob: (caseFile) => request("POST", "/api/jobs", caseFile),
+  job: (id) => request("GET", `/api/jobs/${encodeURIComponent(id)}`),
+  jobs: ({offset = 0, limit = 20} = {}) => request("GET", `/api/jobs?offset=${offset}&limit=${limit}`),
+  result: (id) => request("GET", `/api/jobs/${encodeURIComponent(id)}/result`),
+  deleteJob: (id) => request("DELETE", `/api/jobs/${encodeURIComponent(id)}`),
+  influence: (body) => request("POST", "/api/bridges/influence", body),
+  modes: (body) => request("POST", "/api/bridges/modes", body),
+};
+
+export const resultUrl = (id, format) =>
+  `/api/jobs/${encodeURIComponent(id)}/result${format ? `?format=${format}` : ""}`;
+
+export const FINISHED = ["successful", "failed", "dismissed"];

@@ -1,0 +1,164 @@
+// Plotly charts: forces per axle, station responses, influence surfaces. Plotly is the global
+// window.Plotly loaded from /vendor/plotly.min.js (served by the app; no CDN).
+
+const COLORS = {true: "#1d3f7a", identified: "#e0660f", static: "#6b7280", weight: "#16803c"};
+const FONT = {family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", size: 12, color: "#1f2933"};
+const CONFIG = {responsive: true, displaylogo: false,
+                modeBarButtonsToRemove: ["select2d", "lasso2d", "autoScale2d"]};
+
+function plotly() {
+  if (!window.Plotly) throw new Error("Plotly did not load (/vendor/plotly.min.js)");
+  return window.Plotly;
+}
+
+const baseLayout = (extra) => ({
+  font: FONT, paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: "#ffffff",
+  margin: {l: 64, r: 16, t: 36, b: 48},
+  legend: {orientation: "h", x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", font: {size: 11}},
+  hovermode: "x unified",
+  ...extra,
+});
+
+const toKn = (values) => values.map((v) => (v === null || v === undefined ? null : v / 1000));
+
+/**
+ * One axle's forces (kN) against its position x (m) or time t (s).
+ * @param {HTMLElement} div
+ * @param {object} axle result.axles[i]
+ * @param {number[]} time result.time
+ * @param {"position"|"time"} axis
+ * @param {number|null} span bridge length (m) for the shaded "on the span" band, when known
+ */
+export function drawForceChart(div, axle, time, axis, span) {
+  const x = axis === "time" ? time : axle.position_x;
+  const n = time.length;
+  const traces = [];
+  const line = (name, y, color, extra = {}) => traces.push({
+    type: "scatter", mode: "lines", name, x, y, line: {color, width: 1.6, ...(extra.line || {})},
+    hovertemplate: `%{y:.2f} kN<extra>${name}</extra>`, connectgaps: false, ...extra.trace,
+  });
+  if (Array.isArray(axle.true_force)) line("true", toKn(axle.true_force), COLORS.true);
+  if (Array.isArray(axle.identified_force)) line("identified", toKn(axle.identified_force), COLORS.identified);
+  if (typeof axle.static_load === "number") {
+    line("static", new Array(n).fill(axle.static_load / 1000), COLORS.static, {line: {dash: "dash", width: 1.2}});
+  }
+  if (typeof axle.static_weight === "number") {
+    // The identified static weight, drawn where the axle is on the span.
+    const onSpan = Array.isArray(axle.identified_force) ? axle.identified_force.map((v) => v !== null) : null;
+    const y = onSpan ? onSpan.map((on) => (on ? axle.static_weight / 1000 : null)) : new Array(n).fill(axle.static_weight / 1000);
+    line("static weight", y, COLORS.weight, {line: {dash: "dot", width: 2}});
+  }
+  const shapes = [];
+  if (span && Array.isArray(axle.position_x)) {
+    let x0 = 0;
+    let x1 = span;
+    if (axis === "time") {
+      const idx = axle.position_x.map((p, i) => (p > 0 && p < span ? i : -1)).filter((i) => i >= 0);
+      if (idx.length) {
+        x0 = time[idx[0]];
+        x1 = time[idx[idx.length - 1]];
+      } else {
+        x0 = x1 = null;
+      }
+    }
+    if (x0 !== null) {
+      shapes.push({type: "rect", xref: "x", yref: "paper", x0, x1, y0: 0, y1: 1, layer: "below",
+                   fillcolor: "rgba(29,63,122,0.06)", line: {width: 0}});
+    }
+  }
+  const layout = baseLayout({
+    height: 300,
+    xaxis: {title: {text: axis === "time" ? "time t (s)" : "axle position x (m)"}, zeroline: false,
+            gridcolor: "#e5e7eb"},
+    yaxis: {title: {text: "force (kN)"}, gridcolor: "#e5e7eb", zeroline: false},
+    shapes,
+    annotations: shapes.length ? [{xref: "x", yref: "paper", x: (shapes[0].x0 + shapes[0].x1) / 2, y: 0.99,
+                                   yanchor: "top", text: "on the span", showarrow: false, font: {size: 10, color: "#6b7280"}}] : [],
+  });
+  return plotly().react(div, traces, layout, CONFIG);
+}
+
+export const QUANTITIES = {
+  deflection: {label: "deflection (mm, downward +)", scale: 1e3, unit: "mm"},
+  strain: {label: "strain (µε, tension +)", scale: 1e6, unit: "µε"},
+  acceleration: {label: "acceleration (m/s², downward +)", scale: 1, unit: "m/s²"},
+};
+
+/** Station records against time; `names` are the stations to draw. */
+export function drawStationChart(div, result, names, quantity) {
+  const q = QUANTITIES[quantity];
+  const palette = ["#1d3f7a", "#e0660f", "#16803c", "#9333ea", "#b91c1c", "#0e7490", "#a16207", "#4b5563"];
+  const traces = names.map((name, i) => {
+    const values = result.stations[name]?.[quantity];
+    return {
+      type: "scatter", mode: "lines", name, x: result.time,
+      y: Array.isArray(values) ? values.map((v) => (v === null ? null : v * q.scale)) : [],
+      line: {color: palette[i % palette.length], width: 1.5},
+      hovertemplate: `%{y:.4g} ${q.unit}<extra>${name}</extra>`,
+    };
+  });
+  const layout = baseLayout({
+    height: 300,
+    xaxis: {title: {text: "time t (s)"}, gridcolor: "#e5e7eb", zeroline: false},
+    yaxis: {title: {text: q.label}, gridcolor: "#e5e7eb"},
+  });
+  return plotly().react(div, traces, layout, CONFIG);
+}
+
+/** Influence-surface units from the API's, scaled to what an engineer reads. */
+export function influenceUnits(units) {
+  if (units === "m/N") return {scale: 1e6, label: "mm/kN"};
+  if (units === "1/N") return {scale: 1e9, label: "µε/kN"};
+  return {scale: 1, label: units || ""};
+}
+
+/**
+ * A station's influence surface: heatmap (or 3-D surface) over the deck, x along the span, y across.
+ * @param {object} grid the API's on_grid dict {x, y, values, units, station, response, method}
+ * @param {{type: "heatmap"|"surface", paths: {name: string, y: number}[]}} opts
+ */
+export function drawInfluence(div, grid, {type = "heatmap", paths = []} = {}) {
+  const {scale, label} = influenceUnits(grid.units);
+  const z = grid.values.map((row) => row.map((v) => v * scale));
+  const title = `${grid.station.name}: ${grid.response} per unit load (${label})`;
+  const length = grid.x[grid.x.length - 1];
+  if (grid.y.length === 1) {  // a beam: a line along the span
+    const traces = [{type: "scatter", mode: "lines", name: "influence line", x: grid.x, y: z[0],
+                     line: {color: COLORS.true}}];
+    return plotly().react(div, traces, baseLayout({
+      height: 340, title: {text: title, font: {size: 13}},
+      xaxis: {title: {text: "load position x (m)"}}, yaxis: {title: {text: label}}}), CONFIG);
+  }
+  if (type === "surface") {
+    const traces = [{type: "surface", x: grid.x, y: grid.y, z, colorscale: "Viridis",
+                     colorbar: {title: {text: label}}, name: "influence"}];
+    return plotly().react(div, traces, baseLayout({
+      height: 460, margin: {l: 0, r: 0, t: 36, b: 0}, title: {text: title, font: {size: 13}},
+      scene: {xaxis: {title: {text: "x (m)"}}, yaxis: {title: {text: "y (m)"}}, zaxis: {title: {text: label}},
+              aspectmode: "manual",
+              aspectratio: {x: 1.4, y: 1.4 * grid.y[grid.y.length - 1] / length, z: 0.6}}}), CONFIG);
+  }
+  const traces = [{
+    type: "heatmap", x: grid.x, y: grid.y, z, colorscale: "Viridis", zsmooth: "best", name: "influence",
+    colorbar: {title: {text: label, side: "right"}},
+    hovertemplate: `x %{x:.2f} m, y %{y:.2f} m<br>%{z:.4g} ${label}<extra></extra>`,
+  }];
+  for (const path of paths) {
+    traces.push({type: "scatter", mode: "lines", name: path.name, x: [0, length], y: [path.y, path.y],
+                 line: {color: "#ffffff", dash: "dash", width: 1.5}, hoverinfo: "name"});
+  }
+  traces.push({type: "scatter", mode: "markers+text", name: `station ${grid.station.name}`,
+               x: [grid.station.x_m], y: [grid.station.y_m], text: [grid.station.name], textposition: "top center",
+               textfont: {color: "#ffffff"}, marker: {symbol: "x", size: 11, color: "#ffffff",
+                                                      line: {color: "#111827", width: 1}}, hoverinfo: "name"});
+  return plotly().react(div, traces, baseLayout({
+    height: 420, title: {text: title, font: {size: 13}}, hovermode: "closest", showlegend: false,
+    xaxis: {title: {text: "x along the span (m)"}, range: [0, length], constrain: "domain"},
+    yaxis: {title: {text: "y across (m)"}, scaleanchor: "x", scaleratio: 1, range: [0, grid.y[grid.y.length - 1]],
+            constrain: "domain"},
+  }), CONFIG);
+}
+
+export function purge(div) {
+  if (window.Plotly && div) window.Plotly.purge(div);
+}

@@ -1,0 +1,151 @@
+// Running a case (submit, poll, progress) and the panel of recent jobs.
+import {api, FINISHED} from "./api.js";
+import {formatTime, h} from "./util.js";
+
+const POLL_MS = 250;
+const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+
+/** The run card: a progress bar and the status of the job being watched. */
+export class RunStatus {
+  constructor(root) {
+    this.root = root;
+    this.bar = root.querySelector('[data-testid="progress"]');
+    this.fill = root.querySelector(".progress-fill");
+    this.text = root.querySelector('[data-testid="run-status"]');
+    this.error = root.querySelector('[data-testid="run-error"]');
+    this.watchToken = 0;
+  }
+
+  set(job) {
+    this.root.hidden = false;
+    const pct = Math.max(0, Math.min(100, Number(job.progress) || 0));
+    this.bar.setAttribute("aria-valuenow", String(Math.round(pct)));
+    this.bar.dataset.status = job.status;
+    this.bar.dataset.jobId = job.id;
+    // A failed or cancelled job shows a full red bar (its progress stays in aria-valuenow).
+    this.fill.style.width = job.status === "failed" || job.status === "dismissed" ? "100%" : `${pct}%`;
+    this.text.textContent = `Job ${job.id.slice(0, 8)}: ${job.status}, ${pct.toFixed(0)} %`
+      + (job.message && job.message !== job.status ? ` (${job.message})` : "");
+    this.showError(job.status === "failed" ? `The job failed: ${job.error || job.message || "no reason given"}` : null);
+  }
+
+  showError(text) {
+    this.error.hidden = !text;
+    this.error.textContent = text || "";
+  }
+
+  /** Poll a job until it finishes (or another watch starts); calls onUpdate with each record. */
+  async watch(job, onUpdate) {
+    const token = ++this.watchToken;
+    this.set(job);
+    let current = job;
+    let failures = 0;
+    while (!FINISHED.includes(current.status)) {
+      await sleep(POLL_MS);
+      if (token !== this.watchToken) return null;
+      try {
+        current = await api.job(job.id);
+        failures = 0;
+      } catch (err) {
+        if (err.status === 404) {
+          this.showError(`Job ${job.id.slice(0, 8)} no longer exists (deleted).`);
+          return null;
+        }
+        if (++failures > 20) {
+          this.showError(`Lost contact with the server: ${err.message}`);
+          return null;
+        }
+        continue;
+      }
+      if (token !== this.watchToken) return null;
+      this.set(current);
+      onUpdate?.(current);
+    }
+    return current;
+  }
+
+  stop() {
+    this.watchToken++;
+  }
+}
+
+/** The recent jobs: status, progress, kind, created; open, cancel or delete. */
+export class JobsPanel {
+  constructor(root, {onOpen, onDeleted}) {
+    this.root = root;
+    this.body = root.querySelector("tbody");
+    this.total = root.querySelector('[data-testid="jobs-total"]');
+    this.message = root.querySelector('[data-testid="jobs-message"]');
+    this.onOpen = onOpen;
+    this.onDeleted = onDeleted;
+    this.timer = null;
+    this.busy = false;
+    root.querySelector('[data-testid="jobs-refresh"]').addEventListener("click", () => this.refresh());
+  }
+
+  async refresh() {
+    clearTimeout(this.timer);
+    let page;
+    try {
+      page = await api.jobs({limit: 25});
+    } catch (err) {
+      this.message.textContent = `Could not list the jobs: ${err.message}`;
+      this.message.hidden = false;
+      return;
+    }
+    this.message.hidden = true;
+    this.render(page);
+    // Keep refreshing while some job is still running.
+    if (page.items.some((j) => !FINISHED.includes(j.status))) {
+      this.timer = setTimeout(() => this.refresh(), 1500);
+    }
+  }
+
+  render(page) {
+    this.total.textContent = page.total === page.items.length
+      ? `${page.total} job${page.total === 1 ? "" : "s"}`
+      : `latest ${page.items.length} of ${page.total}`;
+    if (!page.items.length) {
+      this.body.replaceChildren(h("tr", {}, h("td", {colspan: 6, class: "hint"}, "No jobs yet.")));
+      return;
+    }
+    this.body.replaceChildren(...page.items.map((job) => this.row(job)));
+  }
+
+  row(job) {
+    const unfinished = !FINISHED.includes(job.status);
+    const pct = Math.round(Number(job.progress) || 0);
+    const canOpen = job.status === "successful" && job.kind !== "sweep";
+    const detail = job.status === "failed" ? job.error || job.message : job.message;
+    return h("tr", {testid: "job-row", "data-job-id": job.id, "data-status": job.status},
+      h("td", {}, formatTime(job.created)),
+      h("td", {}, job.kind),
+      h("td", {}, h("span", {class: `badge ${job.status}`}, job.status)),
+      h("td", {},
+        h("div", {class: "progress mini", role: "progressbar", "aria-valuemin": 0, "aria-valuemax": 100,
+                  "aria-valuenow": pct, "aria-label": `progress of job ${job.id.slice(0, 8)}`},
+          h("div", {class: "progress-fill", style: `width:${pct}%`})),
+        h("span", {class: "num"}, ` ${pct} %`)),
+      h("td", {class: "job-detail", title: detail || ""}, h("code", {}, job.id.slice(0, 8)), " ", detail || ""),
+      h("td", {class: "actions"},
+        h("button", {type: "button", class: "small", disabled: !canOpen, testid: "job-open",
+                     title: job.kind === "sweep" ? "A sweep's table: GET /api/jobs/{id}/result" : null,
+                     onclick: () => this.onOpen(job)}, "Open"),
+        h("button", {type: "button", class: "small danger", testid: "job-delete",
+                     onclick: (e) => this.remove(job, e.currentTarget)}, unfinished ? "Cancel" : "Delete")));
+  }
+
+  async remove(job, button) {
+    button.disabled = true;
+    try {
+      await api.deleteJob(job.id);
+    } catch (err) {
+      if (err.status !== 404) {
+        this.message.textContent = `Could not delete job ${job.id.slice(0, 8)}: ${err.message}`;
+        this.message.hidden = false;
+      }
+    }
+    this.onDeleted?.(job);
+    await this.refresh();
+  }
+}
