@@ -35,10 +35,11 @@ def _field_path(loc) -> str:
 
 
 def format_validation_error(err: ValidationError) -> str:
+    from .schemas import clean_loc
+
     lines = []
     for e in err.errors():
-        loc = [p for p in e["loc"] if not (isinstance(p, str) and p in {"beam", "plate", "modal", "force",
-               "sdof", "quarter_car", "half_car", "truck", "function-after[_check()]"})]
+        loc = list(clean_loc(e["loc"]))
         msg = e["msg"].removeprefix("Value error, ")
         # Cross-field checks say which field they concern as "name: ..."; fold it into the path.
         match = re.match(r"^([a-z_][a-z0-9_.]*): (.*)$", msg, flags=re.S)

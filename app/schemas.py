@@ -417,3 +417,25 @@ class Sweep(_Model):
                                   "the cases are the Cartesian product")
     seeds: list[Annotated[int, Field(ge=0)]] | None = Field(
         None, description="Monte Carlo: every grid point is run once per seed (road and noise seeds)")
+
+
+def _kinds(union) -> set[str]:
+    from typing import get_args
+
+    members = get_args(get_args(union)[0])  # Annotated[Union[...], Field] → the union's members
+    return {get_args(m.model_fields["kind"].annotation)[0] for m in members}
+
+
+#: Discriminator tags pydantic puts into error locations of the bridge and vehicle unions.
+UNION_TAGS = _kinds(Bridge) | _kinds(VehicleSpec)
+
+
+def clean_loc(loc) -> tuple:
+    """An error location without pydantic's union tags: ``vehicles.0.sdof.mass`` → ``vehicles.0.mass``."""
+    out = []
+    for i, part in enumerate(loc):
+        after_union = i > 0 and (loc[i - 1] == "bridge" or isinstance(loc[i - 1], int))
+        if isinstance(part, str) and (part in UNION_TAGS and after_union or part.startswith("function-")):
+            continue
+        out.append(part)
+    return tuple(out)

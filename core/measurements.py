@@ -280,7 +280,8 @@ def measured_result_dict(bridge, records: Records, ident, paths, vehicles) -> di
     for (name, channel), values in records.channels.items():
         stations.setdefault(name, {})[channel] = values.tolist()
     out = {"schema": RESULT_SCHEMA, "time": records.time_s.tolist(),
-           "modes": {"frequencies_hz": np.asarray(bridge.frequencies_hz).tolist()}, "axles": axles,
+           "modes": {"frequencies_hz": np.asarray(bridge.frequencies_hz).tolist()},
+           "bridge": {"length": float(bridge.length_m), "width": float(bridge.width_m)}, "axles": axles,
            "stations": stations}
     block = identification_summary(ident, None, bridge.length_m, axles)
     block["noise"] = None

@@ -68,6 +68,7 @@ class SimulationResult:
     vehicle_displacement: np.ndarray
     road: Any = None
     bridge_length_m: float = 0.0
+    bridge_width_m: float = 0.0
     static_correction: bool = False
     identification: Any = None  # core.identification.IdentificationResult, when identified
     extra: dict = field(default_factory=dict)
@@ -96,6 +97,7 @@ class SimulationResult:
             "schema": RESULT_SCHEMA,
             "time": self.time_s.tolist(),
             "modes": {"frequencies_hz": self.frequencies_hz.tolist()},
+            "bridge": {"length": self.bridge_length_m, "width": self.bridge_width_m},
             "axles": axles,
             "stations": stations,
             "static_correction": self.static_correction,

@@ -425,4 +425,5 @@ def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, 
     return SimulationResult(time_s=time, frequencies_hz=np.asarray(bridge.frequencies_hz, float),
                             axles=axles, stations=out, modal_displacement=q, modal_velocity=qd,
                             modal_acceleration=qdd, vehicle_displacement=z, road=profile,
-                            bridge_length_m=bridge.length_m, static_correction=correct)
+                            bridge_length_m=bridge.length_m, bridge_width_m=bridge.width_m,
+                            static_correction=correct)

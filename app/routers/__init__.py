@@ -16,9 +16,13 @@ _FIELD_PREFIX = re.compile(r"^(?:Value error, )?([A-Za-z_]\w*(?:\.\w+)*): ")
 
 
 def with_field_locs(errors) -> list[dict]:
-    """Errors whose message starts with ``field.path:`` get that path appended to their ``loc``."""
+    """Errors whose message starts with ``field.path:`` get that path appended to their ``loc``;
+    pydantic's union tags (``vehicles.0.sdof.mass``) are dropped from every ``loc``."""
+    from ..schemas import clean_loc
+
     out = []
     for err in errors:
+        err = {**err, "loc": clean_loc(err.get("loc", ()))}
         match = _FIELD_PREFIX.match(str(err.get("msg", ""))) if err.get("type") == "value_error" else None
         if match:
             path = tuple(int(p) if p.isdigit() else p for p in match.group(1).split("."))

@@ -86,6 +86,12 @@ def get_case_result(job_id: str, index: int, service: ServiceDep,
                             f"axleload-{job_id[:8]}-{index}")
 
 
+@router.get("/jobs/{job_id}/case", summary="The parameters a job was submitted with (its case, or its sweep)")
+def get_job_case(job_id: str, service: ServiceDep) -> dict:
+    job = _job(service, job_id)
+    return job.params["sweep"] if job.kind == "sweep" else job.params["case"]
+
+
 @router.delete("/jobs/{job_id}", summary="Cancel an unfinished job, or delete a finished one")
 def delete_job(job_id: str, service: ServiceDep):
     _job(service, job_id)

@@ -43,7 +43,7 @@ def test_modes_on_a_grid(api, small_case):
         # The same bridge again comes from the modes cache: same numbers.
         assert client.post("/api/bridges/modes", json={"bridge": bridge, "grid": {"nx": 13, "ny": 9}}).json() == modes
         _bad = client.post("/api/bridges/modes", json={"bridge": dict(bridge, n_modes=0)})
-        assert _bad.status_code == 422 and ["body", "bridge", "plate", "n_modes"] in [e["loc"] for e in
+        assert _bad.status_code == 422 and ["body", "bridge", "n_modes"] in [e["loc"] for e in
                                                                                     _bad.json()["detail"]]
 
 
@@ -86,3 +86,18 @@ def test_openapi_documents_the_case_schema_with_units(api):
             "/api/bridges/modes", "/api/bridges/influence", "/api/health", "/api/presets"} <= set(paths)
     body = paths["/api/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]
     assert body["$ref"].endswith("/Case")
+
+
+def test_job_case_endpoint_and_clean_error_locations(api, small_case, wait_job):
+    with api() as client:
+        case = small_case()
+        job = client.post("/api/jobs", json=case).json()
+        assert wait_job(client, job["id"])["status"] == "successful"
+        stored = client.get(f"/api/jobs/{job['id']}/case").json()
+        assert stored["vehicles"][0]["speed"] == case["vehicles"][0]["speed"]
+        result = client.get(f"/api/jobs/{job['id']}/result").json()
+        assert result["bridge"] == {"length": 12.0, "width": 8.0}
+        bad = small_case()
+        bad["vehicles"][0]["mass"] = -1.0
+        locs = [d["loc"] for d in client.post("/api/jobs", json=bad).json()["detail"]]
+        assert ["body", "vehicles", 0, "mass"] in locs  # no union tag ("sdof") in the path
