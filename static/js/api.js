@@ -64,6 +64,10 @@ export const api = {
   job: (id) => request("GET", `/api/jobs/${encodeURIComponent(id)}`),
   jobs: ({offset = 0, limit = 20} = {}) => request("GET", `/api/jobs?offset=${offset}&limit=${limit}`),
   result: (id) => request("GET", `/api/jobs/${encodeURIComponent(id)}/result`),
+  /** The parameters a job was submitted with: its case, or for a sweep the sweep body {base, grid, seeds}. */
+  jobCase: (id) => request("GET", `/api/jobs/${encodeURIComponent(id)}/case`),
+  submitSweep: (sweep) => request("POST", "/api/sweeps", sweep),
+  caseResult: (id, index) => request("GET", caseResultUrl(id, index)),
   deleteJob: (id) => request("DELETE", `/api/jobs/${encodeURIComponent(id)}`),
   influence: (body) => request("POST", "/api/bridges/influence", body),
   modes: (body) => request("POST", "/api/bridges/modes", body),
@@ -71,5 +75,9 @@ export const api = {
 
 export const resultUrl = (id, format) =>
   `/api/jobs/${encodeURIComponent(id)}/result${format ? `?format=${format}` : ""}`;
+
+/** One case of a sweep: /api/jobs/{id}/cases/{i} (JSON, or ?format=csv|npz). */
+export const caseResultUrl = (id, index, format) =>
+  `/api/jobs/${encodeURIComponent(id)}/cases/${Number(index)}${format ? `?format=${format}` : ""}`;
 
 export const FINISHED = ["successful", "failed", "dismissed"];

@@ -159,6 +159,47 @@ export function drawInfluence(div, grid, {type = "heatmap", paths = []} = {}) {
   }), CONFIG);
 }
 
+const PALETTE = ["#1d3f7a", "#e0660f", "#16803c", "#9333ea", "#b91c1c", "#0e7490", "#a16207", "#4b5563"];
+
+/**
+ * A sweep: an error (%) per axle against the swept value. Each series is one axle (and, for a grid of
+ * several parameters, one combination of the others); with several seeds a point is the mean over them
+ * and its bar runs from the least to the largest.
+ * @param {{name: string, x: (number|string)[], y: number[], lo: number[], hi: number[], n: number[]}[]} series
+ * @param {{xTitle: string, yTitle: string, categorical: boolean}} opts
+ */
+export function drawSweepChart(div, series, {xTitle, yTitle, categorical}) {
+  const traces = series.map((s, i) => {
+    const color = PALETTE[i % PALETTE.length];
+    const spread = s.n.some((n) => n > 1);
+    return {
+      // Categories (methods, road labels) are not on a line: markers only.
+      type: "scatter", mode: categorical ? "markers" : "lines+markers", name: s.name, x: s.x, y: s.y,
+      line: {color, width: 1.8}, marker: {color, size: categorical ? 9 : 7},
+      customdata: s.x.map((_, j) => [s.lo[j], s.hi[j], s.n[j]]),
+      hovertemplate: spread
+        ? `%{y:.3f} % (mean of %{customdata[2]}; %{customdata[0]:.3f} to %{customdata[1]:.3f})<extra>${s.name}</extra>`
+        : `%{y:.3f} %<extra>${s.name}</extra>`,
+      error_y: spread ? {type: "data", symmetric: false, visible: true, color, thickness: 1.4, width: 6,
+                         array: s.y.map((y, j) => s.hi[j] - y), arrayminus: s.y.map((y, j) => y - s.lo[j])}
+        : {visible: false},
+    };
+  });
+  // Lines do not pad the axis: keep the end points (and their bars) off the plot's edges.
+  const xs = categorical ? [] : series.flatMap((s) => s.x);
+  const [lo, hi] = [Math.min(...xs), Math.max(...xs)];
+  const pad = hi > lo ? 0.05 * (hi - lo) : Math.abs(lo) * 0.1 || 1;
+  const layout = baseLayout({
+    height: 340, hovermode: "closest",
+    // Categories: the series side by side at each value, so their bars do not hide each other.
+    ...(categorical && series.length > 1 ? {scattermode: "group", scattergap: 0.6} : {}),
+    xaxis: {title: {text: xTitle}, type: categorical ? "category" : "linear", gridcolor: "#e5e7eb", zeroline: false,
+            automargin: true, ...(xs.length ? {range: [lo - pad, hi + pad]} : {})},
+    yaxis: {title: {text: yTitle}, gridcolor: "#e5e7eb", rangemode: "tozero", zeroline: false},
+  });
+  return plotly().react(div, traces, layout, CONFIG);
+}
+
 export function purge(div) {
   if (window.Plotly && div) window.Plotly.purge(div);
 }

@@ -7,12 +7,19 @@ const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
 
 /** The run card: a progress bar and the status of the job being watched. */
 export class RunStatus {
-  constructor(root) {
+  /**
+   * @param root the card holding a progress bar, a status line and an error box
+   * @param {{prefix?: string, noun?: string}} opts `prefix` of their test ids ("sweep" → "sweep-progress",
+   *   "sweep-status", "sweep-error"; none: "progress", "run-status", "run-error"); `noun` names the job
+   */
+  constructor(root, {prefix = "", noun = "Job"} = {}) {
     this.root = root;
-    this.bar = root.querySelector('[data-testid="progress"]');
-    this.fill = root.querySelector(".progress-fill");
-    this.text = root.querySelector('[data-testid="run-status"]');
-    this.error = root.querySelector('[data-testid="run-error"]');
+    const find = (plain, suffix) => root.querySelector(`[data-testid="${prefix ? `${prefix}-${suffix}` : plain}"]`);
+    this.bar = find("progress", "progress");
+    this.fill = this.bar.querySelector(".progress-fill");
+    this.text = find("run-status", "status");
+    this.error = find("run-error", "error");
+    this.noun = noun;
     this.watchToken = 0;
   }
 
@@ -24,9 +31,9 @@ export class RunStatus {
     this.bar.dataset.jobId = job.id;
     // A failed or cancelled job shows a full red bar (its progress stays in aria-valuenow).
     this.fill.style.width = job.status === "failed" || job.status === "dismissed" ? "100%" : `${pct}%`;
-    this.text.textContent = `Job ${job.id.slice(0, 8)}: ${job.status}, ${pct.toFixed(0)} %`
+    this.text.textContent = `${this.noun} ${job.id.slice(0, 8)}: ${job.status}, ${pct.toFixed(0)} %`
       + (job.message && job.message !== job.status ? ` (${job.message})` : "");
-    this.showError(job.status === "failed" ? `The job failed: ${job.error || job.message || "no reason given"}` : null);
+    this.showError(job.status === "failed" ? `The ${this.noun.toLowerCase()} failed: ${job.error || job.message || "no reason given"}` : null);
   }
 
   showError(text) {
@@ -48,7 +55,7 @@ export class RunStatus {
         failures = 0;
       } catch (err) {
         if (err.status === 404) {
-          this.showError(`Job ${job.id.slice(0, 8)} no longer exists (deleted).`);
+          this.showError(`${this.noun} ${job.id.slice(0, 8)} no longer exists (deleted).`);
           return null;
         }
         if (++failures > 20) {
@@ -115,7 +122,7 @@ export class JobsPanel {
   row(job) {
     const unfinished = !FINISHED.includes(job.status);
     const pct = Math.round(Number(job.progress) || 0);
-    const canOpen = job.status === "successful" && job.kind !== "sweep";
+    const canOpen = job.status === "successful";
     const detail = job.status === "failed" ? job.error || job.message : job.message;
     return h("tr", {testid: "job-row", "data-job-id": job.id, "data-status": job.status},
       h("td", {}, formatTime(job.created)),
@@ -129,7 +136,8 @@ export class JobsPanel {
       h("td", {class: "job-detail", title: detail || ""}, h("code", {}, job.id.slice(0, 8)), " ", detail || ""),
       h("td", {class: "actions"},
         h("button", {type: "button", class: "small", disabled: !canOpen, testid: "job-open",
-                     title: job.kind === "sweep" ? "A sweep's table: GET /api/jobs/{id}/result" : null,
+                     title: job.kind === "sweep" ? "Show the sweep's table and chart, and load its base case"
+                       : "Show the results and load the case into the form",
                      onclick: () => this.onOpen(job)}, "Open"),
         h("button", {type: "button", class: "small danger", testid: "job-delete",
                      onclick: (e) => this.remove(job, e.currentTarget)}, unfinished ? "Cancel" : "Delete")));

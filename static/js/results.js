@@ -1,10 +1,13 @@
 // The results view: true vs identified forces per axle, the error table, station responses, downloads.
-import {resultUrl} from "./api.js";
+import {caseResultUrl, resultUrl} from "./api.js";
 import {drawForceChart, drawStationChart, purge, QUANTITIES} from "./charts.js";
-import {fmt, formatTime, h} from "./util.js";
+import {fmt, formatTime, h, tidy} from "./util.js";
 
-/** The span (m): from the case that ran when known, else from where the identified force exists. */
+/** The span (m): the result's own bridge (results carry it), else the case that ran, else where the
+ * identified force exists (results from before the bridge was recorded). */
 function inferSpan(result, caseFile) {
+  const fromResult = result.bridge?.length;
+  if (typeof fromResult === "number") return fromResult;
   const length = caseFile?.bridge?.length;
   if (typeof length === "number") return length;
   for (const axle of result.axles || []) {
@@ -16,6 +19,11 @@ function inferSpan(result, caseFile) {
     if (max !== null) return max;
   }
   return null;
+}
+
+/** "vehicles.0.speed = 15, seed = 2" for a sweep case's values. */
+export function describeValues(values) {
+  return Object.entries(values || {}).map(([k, v]) => `${k} = ${typeof v === "number" ? tidy(v) : v}`).join(", ");
 }
 
 export class ResultsView {
@@ -34,12 +42,18 @@ export class ResultsView {
     this.root.replaceChildren(h("p", {class: "hint", testid: "results-empty"}, message));
   }
 
-  /** @param job the job record; @param result its axleload.result/1; @param caseFile the case, if known */
-  show(job, result, caseFile) {
+  /**
+   * @param job the job record (for a sweep case: the sweep's)
+   * @param result its axleload.result/1
+   * @param caseFile the case, if known
+   * @param sweepCase for one case of a sweep: {index, values} (its row of the sweep table)
+   */
+  show(job, result, caseFile, sweepCase = null) {
     for (const div of this.root.querySelectorAll(".plot")) purge(div);
     this.job = job;
     this.result = result;
     this.caseFile = caseFile || null;
+    this.sweepCase = sweepCase;
     this.span = inferSpan(result, caseFile);
     const names = Object.keys(result.stations || {});
     const identStations = result.identification?.stations || [];
@@ -60,22 +74,31 @@ export class ResultsView {
 
   header(job, result) {
     const id = job.id;
+    const sc = this.sweepCase;
     const steps = result.time?.length ?? 0;
     const dt = steps > 1 ? result.time[1] - result.time[0] : null;
     const freqs = (result.modes?.frequencies_hz || []).slice(0, 4).map((f) => f.toFixed(2)).join(", ");
+    const b = result.bridge;
+    const deck = typeof b?.length === "number"
+      ? ` · span ${tidy(b.length)} m${typeof b.width === "number" ? ` × ${tidy(b.width)} m` : ""}` : "";
+    const url = (format) => (sc ? caseResultUrl(id, sc.index, format) : resultUrl(id, format));
+    const file = `axleload-${id.slice(0, 8)}${sc ? `-${sc.index}` : ""}`;
     return h("div", {class: "results-head"},
       h("div", {},
-        h("h3", {testid: "results-job"}, `Job ${id.slice(0, 8)} · ${job.kind}`),
+        h("h3", {testid: "results-job"},
+          sc ? `Sweep ${id.slice(0, 8)} · case ${sc.index}` : `Job ${id.slice(0, 8)} · ${job.kind}`),
+        sc ? h("p", {class: "meta sweep-case", testid: "results-sweep-case"}, describeValues(sc.values),
+          " · ", h("a", {href: "#sweep-section", testid: "back-to-sweep"}, "back to the sweep table")) : null,
         h("p", {class: "meta"},
-          `${steps} steps${dt ? ` of ${fmt(dt * 1000, 3)} ms` : ""}`,
+          `${steps} steps${dt ? ` of ${fmt(dt * 1000, 3)} ms` : ""}`, deck,
           freqs ? ` · bridge frequencies ${freqs}${result.modes.frequencies_hz.length > 4 ? " …" : ""} Hz` : "",
           job.finished ? ` · finished ${formatTime(job.finished)}` : "")),
       h("div", {class: "downloads"},
-        h("a", {class: "button small", href: resultUrl(id, "csv"), download: `axleload-${id.slice(0, 8)}.csv`,
-                testid: "download-csv"}, "Download CSV"),
-        h("a", {class: "button small", href: resultUrl(id, "npz"), download: `axleload-${id.slice(0, 8)}.npz`,
-                testid: "download-npz"}, "Download NPZ"),
-        h("a", {class: "button small ghost", href: resultUrl(id), target: "_blank", rel: "noopener",
+        h("a", {class: "button small", href: url("csv"), download: `${file}.csv`, testid: "download-csv"},
+          "Download CSV"),
+        h("a", {class: "button small", href: url("npz"), download: `${file}.npz`, testid: "download-npz"},
+          "Download NPZ"),
+        h("a", {class: "button small ghost", href: url(), target: "_blank", rel: "noopener",
                 testid: "download-json"}, "JSON")));
   }
 
