@@ -24,7 +24,7 @@ from core.fileio import write_json_atomic
 
 from . import tasks
 from .runner import Runner, make_runner
-from .schemas import Case, Sweep
+from .schemas import Case, Sweep, clean_loc
 from .settings import Settings
 from .store import JobRecord, JobStore
 
@@ -221,7 +221,7 @@ class JobService:
                     model = Case.model_validate(case)
                 except ValidationError as exc:
                     err = exc.errors()[0]
-                    where = ".".join(str(p) for p in err["loc"])
+                    where = ".".join(str(p) for p in clean_loc(err["loc"]))
                     raise _grid_error(paths, f"case ({label}) is invalid: {where}: {err['msg']}") from None
                 too_long = self._too_long(model)
                 if too_long:
