@@ -358,14 +358,12 @@ def station_shapes(bridge: ModalModel, stations: Sequence[Station], settings: So
         return np.zeros((0, bridge.n_modes)), np.zeros((0, bridge.n_modes))
     x = np.array([s.x_m for s in stations])
     y = np.array([s.y_m for s in stations])
-    defl = bridge.shapes(x, y)
-    if bridge.bottom_fibre_m is None:
+    defl = bridge.station_rows(x, y, "deflection")
+    kind = "strain_three_node" if settings.strain_formula == "three_node" else "strain"
+    try:
+        return defl, bridge.station_rows(x, y, kind)
+    except ValueError:  # no bottom-fibre distance and no strain shapes: the model gives no strain
         return defl, None
-    if settings.strain_formula == "three_node":
-        strain = bridge.strains_three_node(x, y, bridge.default_strain_spacing_m)
-    else:
-        strain = bridge.strains(x, y)
-    return defl, strain
 
 
 def supports_static_correction(bridge: ModalModel) -> bool:

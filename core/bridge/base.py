@@ -95,6 +95,34 @@ class ModalModel(abc.ABC):
             inside &= (y >= 0.0) & (y <= self.width_m)
         return inside
 
+    def station_rows(self, x, y, kind: str = "deflection") -> np.ndarray:
+        """Mode-shape rows at a few fixed points (stations), shape (n_points, n_modes); cached.
+
+        ``kind``: "deflection", "strain" or "strain_three_node". Stations are evaluated again on
+        every run of the same bridge; the cache (per model, bounded) saves rebuilding the
+        interpolation for a handful of points each time. The returned array is read-only.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        y = np.broadcast_to(np.asarray(y, dtype=float), x.shape)
+        key = (kind, x.tobytes(), y.tobytes())
+        cache = self.__dict__.setdefault("_station_row_cache", {})
+        rows = cache.get(key)
+        if rows is None:
+            if kind == "deflection":
+                rows = self.shapes(x, y)
+            elif kind == "strain":
+                rows = self.strains(x, y)
+            elif kind == "strain_three_node":
+                rows = self.strains_three_node(x, y, self.default_strain_spacing_m)
+            else:
+                raise ValueError(f"kind must be deflection, strain or strain_three_node, got {kind!r}")
+            rows = np.array(rows, dtype=float)
+            rows.flags.writeable = False
+            if len(cache) >= 256:
+                cache.pop(next(iter(cache)))
+            cache[key] = rows
+        return rows
+
     @property
     def default_strain_spacing_m(self) -> float:
         """Node spacing the three-node strain formula uses by default (m)."""
