@@ -254,8 +254,8 @@ class Road(_Model):
     roughness: str | float = Field(
         "smooth", description="'smooth', ISO 8608 class 'A'..'H', 'good' | 'average' | 'poor', or "
                               "Φ(n0) in m³/cycle at n0 = 1/(2π) cycle/m")
-    n_min: float = Field(0.01, gt=0, description="Lowest spatial frequency (cycle/m)")
-    n_max: float = Field(3.0, gt=0, le=100, description="Highest spatial frequency (cycle/m)")
+    n_min: float = Field(0.01, ge=0.005, le=1.0, description="Lowest spatial frequency (cycle/m), 0.005..1")
+    n_max: float = Field(3.0, gt=0, le=10, description="Highest spatial frequency (cycle/m), ≤ 10")
     seed: int | None = Field(None, ge=0, description="Random seed (same seed → same road)")
     profile: UserProfile | None = Field(None, description="A measured profile instead of a random one")
     tracks: Literal["same", "independent"] = Field(
@@ -394,7 +394,7 @@ class Case(_Model):
             if extent is not None and self.identification.method != "moses":
                 from core.identification import max_axles_on_bridge
 
-                most = max_axles_on_bridge([v.to_core() for v in self.vehicles], extent[0], self.solver.time_step)
+                most = max_axles_on_bridge([v.to_core() for v in self.vehicles], extent[0])
                 if most > len(self.identification.stations):
                     raise ValueError(f"identification.stations: under-determined: up to {most} axles are on the "
                                      f"bridge at once but only {len(self.identification.stations)} station(s) "

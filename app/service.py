@@ -133,7 +133,7 @@ class JobService:
         job = self.store.create("identify", {"case": data})
         directory = self.job_dir(job.id)
         directory.mkdir(parents=True, exist_ok=True)
-        (directory / "measurements.csv").write_text(csv_text)  # kept so the job can be rerun
+        (directory / "measurements.csv").write_text(csv_text, encoding="utf-8")  # kept so the job can be rerun
         self._launch(job.id, tasks.run_identify_task, data, csv_text, str(directory), self.cache_dir,
                      self.store.url, job.id)
         return job
@@ -152,7 +152,7 @@ class JobService:
             return self.submit_case(Case.model_validate(job.params["case"]))
         if job.kind == "sweep":
             return self.submit_sweep(Sweep.model_validate(job.params["sweep"]))
-        csv_text = (self.job_dir(job_id) / "measurements.csv").read_text()
+        csv_text = (self.job_dir(job_id) / "measurements.csv").read_text(encoding="utf-8")
         return self.submit_identify(Case.model_validate(job.params["case"]), csv_text)
 
     def _launch(self, job_id: str, fn, *args) -> None:
@@ -208,8 +208,8 @@ class JobService:
                 case = copy.deepcopy(base)
                 for path, value in zip(paths, combo):
                     try:
-                        presets.set_path(case, path, value)
-                    except (KeyError, IndexError, ValueError, TypeError):
+                        presets.set_path(case, path, value, strict=True)
+                    except (KeyError, IndexError, ValueError, TypeError, AttributeError):
                         raise InputError(f"grid.{path}", "this path does not exist in the base case",
                                          loc=("grid", path)) from None
                 if seed is not None:

@@ -352,20 +352,27 @@ def build_problem(bridge: ModalModel, stations: Sequence[Station], meas: Measure
     return _Problem(H=H / h_scale, R=R / h_scale, on=on, h_scale=h_scale)
 
 
-def max_axles_on_bridge(vehicles, length_m: float, time_step_s: float) -> int:
-    """Most axles on the span (0 < x < L) at any one time step of a crossing (kinematics only)."""
-    from .solver import crossing_duration_s
+def max_axles_on_bridge(vehicles, length_m: float, time_step_s: float | None = None) -> int:
+    """Most axles on the span (0 < x < L) at the same time during a crossing (kinematics only).
 
-    models = [v.linear_model() for v in vehicles]
-    duration = crossing_duration_s(length_m, vehicles, models)
-    t = np.arange(0.0, duration + time_step_s, time_step_s)
-    count = np.zeros(t.size, dtype=int)
-    for veh, mod in zip(vehicles, models):
-        front = veh.front_position_m(t)
-        for off in mod.axle_offsets_m:
-            x = front - off
-            count += (x > 0.0) & (x < length_m)
-    return int(count.max()) if count.size else 0
+    Counted from each axle's entry and exit times, so it costs nothing however fine the time
+    step (``time_step_s`` is accepted for symmetry with the solver and not needed).
+    """
+    events = []
+    for veh in vehicles:
+        for off in veh.linear_model().axle_offsets_m:
+            x0 = veh.start_position_m - float(off)
+            if x0 >= length_m:
+                continue
+            t_in = veh.time_to_travel(-x0) if x0 < 0 else 0.0
+            t_out = veh.time_to_travel(length_m - x0)
+            if t_in < t_out:
+                events += [(t_in, 1), (t_out, -1)]
+    count = best = 0
+    for _, step in sorted(events):  # at a tie the exit (−1) sorts first: the span is open
+        count += step
+        best = max(best, count)
+    return best
 
 
 def _check_determined(problem: _Problem, stations, time_s) -> None:

@@ -80,16 +80,29 @@ PAPER_TABLE2 = {
 PAPER_TWO_VEHICLES = {0: (5.15, 20.62), 1: (3.62, 17.09)}
 
 
-def set_path(case: dict, path: str, value) -> None:
+def set_path(case: dict, path: str, value, strict: bool = False) -> None:
     """Set a dotted path (``"vehicles.0.speed"``) in a case dictionary; list indices are numbers.
 
-    An index one past the end of a list appends (so a variant can add a vehicle).
+    An index one past the end of a list appends (so a variant can add a vehicle). With ``strict``
+    every key must already exist (a sweep over a full case): otherwise ``KeyError``; a path
+    through a number or text raises ``TypeError``.
     """
     parts = path.split(".")
     node = case
-    for i, key in enumerate(parts[:-1]):
-        node = node[int(key)] if isinstance(node, list) else node.setdefault(key, {})
+    for key in parts[:-1]:
+        if isinstance(node, list):
+            node = node[int(key)]
+        elif isinstance(node, dict):
+            if strict and key not in node:
+                raise KeyError(key)
+            node = node.setdefault(key, {})
+        else:
+            raise TypeError(f"{key!r}: the path runs through a value, not a block")
     last = parts[-1]
+    if not isinstance(node, (list, dict)):
+        raise TypeError(f"{last!r}: the path runs through a value, not a block")
+    if strict and isinstance(node, dict) and last not in node:
+        raise KeyError(last)
     if isinstance(node, list):
         idx = int(last)
         if idx == len(node):

@@ -129,14 +129,21 @@ class Vehicle(abc.ABC):
     def linear_model(self) -> LinearVehicle:
         """The vehicle's :class:`LinearVehicle` form."""
 
+    def _moving_time(self, time_s):
+        """Time spent moving: a decelerating vehicle stops (it never reverses)."""
+        t = np.asarray(time_s, dtype=float)
+        if self.acceleration_m_s2 < 0:
+            t = np.minimum(t, -self.speed_m_s / self.acceleration_m_s2)
+        return t
+
     def front_position_m(self, time_s):
         """x of the front axle at time ``time_s`` (m)."""
-        t = np.asarray(time_s, dtype=float)
+        t = self._moving_time(time_s)
         return self.start_position_m + self.speed_m_s * t + 0.5 * self.acceleration_m_s2 * t**2
 
     def speed_at(self, time_s):
-        """Forward speed at ``time_s`` (m/s)."""
-        return self.speed_m_s + self.acceleration_m_s2 * np.asarray(time_s, dtype=float)
+        """Forward speed at ``time_s`` (m/s); zero once a decelerating vehicle has stopped."""
+        return self.speed_m_s + self.acceleration_m_s2 * self._moving_time(time_s)
 
     def time_to_travel(self, distance_m: float) -> float:
         """Time (s) for the front axle to advance ``distance_m``; ``inf`` if it stops first."""

@@ -131,3 +131,25 @@ def test_independent_wheel_tracks():
     # The two wheels' spec seeds differ, and each is reproducible.
     s = RoughnessSpec(**spec, independent_tracks=True)
     assert s.for_track(2.0).seed != s.for_track(4.0).seed == s.for_track(4.0).seed
+
+
+def test_a_decelerating_vehicle_stops_and_never_reverses():
+    v = SDOFVehicle(mass_kg=5000.0, stiffness_n_m=1e6, speed_m_s=10.0, acceleration_m_s2=-2.0)
+    res = simulate(RIGID, [v], None, [], SolverSettings(time_step_s=0.001, integrator="newmark",
+                                                        free_vibration_s=5.0))
+    x = res.axles[0].position_x_m
+    assert np.all(np.diff(x) >= -1e-12)
+    assert x[-1] == pytest.approx(25.0)  # stopped after 5 s at 10·5 − 5² = 25 m
+    assert v.speed_at(10.0) == 0.0
+
+
+def test_max_axles_on_bridge_counts_overlaps():
+    from core.identification import max_axles_on_bridge
+
+    truck = RigidBodyVehicle(kind="truck", speed_m_s=10.0, start_position_m=0.0, **DEFAULT_TRUCK)
+    assert max_axles_on_bridge([truck], 20.0) == 3
+    assert max_axles_on_bridge([truck], 1.0) == 1  # spacings 4.2 and 1.3 m exceed the span
+    a = SDOFVehicle(mass_kg=1.0, stiffness_n_m=1.0, speed_m_s=10.0)
+    b = SDOFVehicle(mass_kg=1.0, stiffness_n_m=1.0, speed_m_s=10.0, start_position_m=-12.0)
+    assert max_axles_on_bridge([a, b], 12.0) == 1  # b enters exactly as a leaves
+    assert max_axles_on_bridge([a, b], 12.5) == 2
