@@ -244,7 +244,10 @@ def _cmd_sweep(args) -> int:
         raise InputError(f"{args.grid}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
     except ValidationError as exc:
         raise InputError(format_validation_error(exc)) from None
-    settings = Settings(data_dir=args.data_dir, executor="process", max_workers=args.workers)
+    try:
+        settings = Settings(data_dir=args.data_dir, executor="process", max_workers=args.workers)
+    except ValidationError as exc:
+        raise InputError(format_validation_error(exc).replace("max_workers", "--workers")) from None
     service = JobService(settings)
     try:
         try:

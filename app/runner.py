@@ -15,6 +15,7 @@ import abc
 import multiprocessing
 import os
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -68,11 +69,22 @@ class ProcessRunner(_PoolRunner):
     name = "process"
 
     def __init__(self, max_workers: int = 2):
-        # Set before the pool spawns, so the children start with one BLAS thread.
-        for key, value in BLAS_ENV.items():
-            os.environ.setdefault(key, value)
-        super().__init__(ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_cap_blas), max_workers)
+        super().__init__(self._new_pool(max_workers), max_workers)
+
+    @staticmethod
+    def _new_pool(max_workers: int) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=max_workers, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_cap_blas)
+
+    def submit(self, fn, *args, **kwargs) -> Future:
+        try:
+            return self._pool.submit(fn, *args, **kwargs)
+        except BrokenProcessPool:
+            # A worker died (killed for memory, say): the pool refuses all work from then on. Start a
+            # new one; the jobs the dead pool held have already failed with the error.
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = self._new_pool(self._n)
+            return self._pool.submit(fn, *args, **kwargs)
 
 
 class DaskRunner(Runner):

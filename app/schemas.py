@@ -72,6 +72,11 @@ class PlateBridge(_Model):
         "ss-free", description="'ss-free': simply supported at x = 0 and x = length, long edges free; "
                                "'ss-all': all four edges simply supported")
 
+    @model_validator(mode="after")
+    def _spec(self):
+        self.to_core()  # the engine's own checks (e.g. enough elements for the modes asked): a ValueError
+        return self
+
     def to_core(self) -> PlateSpec:
         return PlateSpec(length_m=self.length, width_m=self.width, thickness_m=self.thickness,
                          density_kg_m3=self.density, elastic_modulus_pa=self.elastic_modulus,
@@ -273,6 +278,10 @@ class Road(_Model):
                 roughness_coefficient(self.roughness)
             except ValueError as exc:
                 raise ValueError(f"roughness: {exc}") from None
+            try:
+                self.to_core()  # the band against the spectral resolution, checked by the engine
+            except ValueError as exc:
+                raise ValueError(f"n_min: {exc}") from None
         return self
 
     def to_core(self):

@@ -89,6 +89,29 @@ class JobService:
     def cache_dir(self) -> str:
         return str(self.settings.cache_dir)
 
+    @property
+    def modes_dir(self) -> Path:
+        """Where the service reads users' modes files from (``bridge.kind = "modal"``)."""
+        return self.settings.data_dir / "modes"
+
+    def confine_bridge(self, bridge):
+        """A modal bridge's file, resolved inside :attr:`modes_dir`; any other path is refused.
+
+        Over the web the client names the file, so it must not reach the rest of the server's disk.
+        """
+        file = getattr(bridge, "file", None)
+        if file is None:
+            return bridge
+        root = self.modes_dir.resolve()
+        path = (root / file).resolve()
+        if root not in path.parents:  # (an absolute path inside it, as a stored job has, is fine)
+            raise InputError("bridge.file", f"must name a file inside the service's modes directory "
+                             f"({self.modes_dir}), relative to it")
+        return bridge.model_copy(update={"file": str(path)})
+
+    def _confined(self, case: Case) -> Case:
+        return case.model_copy(update={"bridge": self.confine_bridge(case.bridge)})
+
     # -- submission -----------------------------------------------------------------------------
     def _too_long(self, case: Case) -> str | None:
         """Why a case has more time steps than ``max_time_steps`` allows, or None.
@@ -114,6 +137,7 @@ class JobService:
         return None
 
     def submit_case(self, case: Case) -> JobRecord:
+        case = self._confined(case)
         too_long = self._too_long(case)
         if too_long:
             raise InputError("solver.time_step", too_long)
@@ -124,6 +148,7 @@ class JobService:
         return job
 
     def submit_identify(self, case: Case, csv_text: str) -> JobRecord:
+        case = self._confined(case)
         if case.identification is None:
             raise InputError("case.identification", "an 'identification' block is needed")
         if case.identification.inertia == "full":
@@ -139,6 +164,7 @@ class JobService:
         return job
 
     def submit_sweep(self, sweep: Sweep) -> JobRecord:
+        sweep = sweep.model_copy(update={"base": self._confined(sweep.base)})
         cases = self.expand_sweep(sweep)
         job = self.store.create("sweep", {"sweep": sweep.model_dump(mode="json"), "n_cases": len(cases)})
         thread = threading.Thread(target=self._run_sweep, args=(job.id, sweep, cases), daemon=True,

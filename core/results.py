@@ -116,6 +116,10 @@ INERTIA_LABELS = {
 }
 
 
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
 def _listed(values: np.ndarray) -> list:
     """Array → JSON list with null where there is no value (NaN)."""
     return [None if not np.isfinite(v) else float(v) for v in np.asarray(values, dtype=float)]
@@ -136,8 +140,9 @@ def identification_summary(ident, true_axles, length_m: float, axle_entries: lis
             t = true_axles[i]
             full, trimmed = axle_errors(t.position_x_m, ax.identified_force_n, t.true_force_n, length_m,
                                         s.trim_fraction)
-            entry["error_percent"] = full
-            entry["error_percent_trimmed"] = trimmed
+            # No step inside the trimmed window (a very coarse time step): no error, not NaN.
+            entry["error_percent"] = _finite(full)
+            entry["error_percent_trimmed"] = _finite(trimmed)
         if ax.static_weight_n is not None:
             entry["static_weight"] = ax.static_weight_n
             if true_axles is not None:

@@ -11,7 +11,7 @@ from core.bridge.cache import modal_model
 from core.influence import influence_surface
 from core.solver import Station
 
-from ..deps import SettingsDep
+from ..deps import ServiceDep, SettingsDep
 from ..schemas import Bridge, StationSpec
 from . import FieldLocRoute
 
@@ -43,8 +43,8 @@ def _axes(model, grid: Grid):
 
 
 @router.post("/modes", summary="Natural frequencies and mode shapes on a grid")
-def modes(req: ModesRequest, settings: SettingsDep) -> dict:
-    model = modal_model(req.bridge.to_core(), cache_dir=settings.cache_dir)
+def modes(req: ModesRequest, settings: SettingsDep, service: ServiceDep) -> dict:
+    model = modal_model(service.confine_bridge(req.bridge).to_core(), cache_dir=settings.cache_dir)
     x, y = _axes(model, req.grid)
     X, Y = np.meshgrid(x, y)
     shapes = model.shapes(X.ravel(), Y.ravel()).T.reshape(model.n_modes, y.size, x.size)
@@ -53,8 +53,8 @@ def modes(req: ModesRequest, settings: SettingsDep) -> dict:
 
 
 @router.post("/influence", summary="Influence surface of a station on a grid")
-def influence(req: InfluenceRequest, settings: SettingsDep) -> dict:
-    model = modal_model(req.bridge.to_core(), cache_dir=settings.cache_dir)
+def influence(req: InfluenceRequest, settings: SettingsDep, service: ServiceDep) -> dict:
+    model = modal_model(service.confine_bridge(req.bridge).to_core(), cache_dir=settings.cache_dir)
     st = req.station.to_core()
     try:
         surface = influence_surface(model, Station(st.name, st.x_m, st.y_m), response=req.response,

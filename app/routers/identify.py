@@ -22,7 +22,7 @@ router = APIRouter(prefix="/api", tags=["identify"], route_class=FieldLocRoute)
 
 @router.post("/identify", response_model=Job, status_code=201,
              summary="Identify axle loads from measured records (multipart: case JSON text + measurements CSV)")
-async def identify(service: ServiceDep, settings: SettingsDep, response: Response,
+def identify(service: ServiceDep, settings: SettingsDep, response: Response,
                    case: str = Form(description="The case file (JSON text) with an identification block"),
                    measurements: UploadFile = File(description="Measurements CSV (docs/measurements-format.md)")):
     try:
@@ -32,7 +32,7 @@ async def identify(service: ServiceDep, settings: SettingsDep, response: Respons
                                        "type": "json_invalid"}]) from None
     except ValidationError as exc:
         raise RequestValidationError([{**e, "loc": ("body", "case", *e["loc"])} for e in exc.errors()]) from None
-    raw = await measurements.read(settings.max_upload_bytes + 1)
+    raw = measurements.file.read(settings.max_upload_bytes + 1)
     if len(raw) > settings.max_upload_bytes:
         raise HTTPException(413, f"measurements: larger than {settings.max_upload_bytes} bytes")
     try:

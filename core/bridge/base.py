@@ -14,8 +14,11 @@ Conventions (used by every implementation):
 from __future__ import annotations
 
 import abc
+import threading
 
 import numpy as np
+
+_ROWS_LOCK = threading.Lock()  # models are shared between job threads
 
 
 class ModalModel(abc.ABC):
@@ -105,8 +108,9 @@ class ModalModel(abc.ABC):
         x = np.atleast_1d(np.asarray(x, dtype=float))
         y = np.broadcast_to(np.asarray(y, dtype=float), x.shape)
         key = (kind, x.tobytes(), y.tobytes())
-        cache = self.__dict__.setdefault("_station_row_cache", {})
-        rows = cache.get(key)
+        with _ROWS_LOCK:
+            cache = self.__dict__.setdefault("_station_row_cache", {})
+            rows = cache.get(key)
         if rows is None:
             if kind == "deflection":
                 rows = self.shapes(x, y)
@@ -118,9 +122,10 @@ class ModalModel(abc.ABC):
                 raise ValueError(f"kind must be deflection, strain or strain_three_node, got {kind!r}")
             rows = np.array(rows, dtype=float)
             rows.flags.writeable = False
-            if len(cache) >= 256:
-                cache.pop(next(iter(cache)))
-            cache[key] = rows
+            with _ROWS_LOCK:
+                if len(cache) >= 256:
+                    cache.pop(next(iter(cache)), None)
+                cache[key] = rows
         return rows
 
     @property

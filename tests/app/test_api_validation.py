@@ -153,3 +153,23 @@ def test_unknown_job_and_bad_format(api):
         assert resp.status_code == 422 and resp.json()["detail"][0]["loc"] == ["query", "format"]
         assert client.get("/api/jobs", params={"limit": 0}).status_code == 422
         assert client.get("/api/jobs", params={"offset": -1}).status_code == 422
+
+
+def test_modal_bridge_files_stay_inside_the_modes_directory(api, small_case, wait_job, tmp_path):
+    import shutil
+    from pathlib import Path
+
+    case = small_case()
+    case["bridge"] = {"kind": "modal", "file": "/etc/passwd"}
+    with api() as client:
+        _names(client.post("/api/jobs", json=case), "bridge", "file")
+        case["bridge"]["file"] = "../../etc/passwd"
+        _names(client.post("/api/jobs", json=case), "bridge", "file")
+        _names(client.post("/api/bridges/modes", json={"bridge": case["bridge"]}), "bridge", "file")
+        assert client.get("/api/jobs").json()["total"] == 0
+        # A file the operator put into <data_dir>/modes is accepted by its relative name.
+        modes_dir = client.app.state.service.modes_dir
+        modes_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copy(Path(__file__).resolve().parents[2] / "examples" / "modes_example.json", modes_dir / "m.json")
+        resp = client.post("/api/bridges/modes", json={"bridge": {"kind": "modal", "file": "m.json"}})
+        assert resp.status_code == 200 and len(resp.json()["frequencies_hz"]) == 5

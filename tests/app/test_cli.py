@@ -325,3 +325,23 @@ def test_run_summary_reports_identification(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "identified by 'crossing' from deflection at S5" in out
     assert "static weight" in out and "COST 323 class" in out
+
+
+def test_engine_spec_errors_are_field_errors(tmp_path, capsys):
+    case = small_case()
+    case["bridge"].update(n_modes=300, mesh={"nx": 2, "ny": 1})  # more modes than the mesh has
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(tmp_path / "r.json")]) == 2
+    err = capsys.readouterr().err
+    assert "bridge.n_modes" in err and "Traceback" not in err
+
+
+def test_no_nan_in_results_when_the_trimmed_window_is_empty(tmp_path):
+    case = {"bridge": {"kind": "beam", "length": 10.0, "flexural_rigidity": 1e10, "mass_per_length": 1e4,
+                       "n_modes": 2},
+            "vehicles": [{"kind": "force", "load": 1e5, "speed": 100.0}],
+            "stations": [{"name": "m", "x": 5.0}], "solver": {"time_step": 0.09, "integrator": "newmark"},
+            "identification": {"stations": ["m"], "method": "moses", "inertia": "none"}}
+    out = tmp_path / "r.json"
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(out)]) == 0
+    axle = json.loads(out.read_text())["axles"][0]
+    assert axle["error_percent_trimmed"] is None or axle["error_percent_trimmed"] >= 0
