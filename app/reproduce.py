@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import io
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -24,7 +25,7 @@ from core.bridge.cache import modal_model
 from core.case import identify_simulated
 from core.influence import influence_surface, inertia_response
 from core.metrics import axle_errors
-from core.fileio import write_json_atomic
+from core.fileio import atomic_write, write_json_atomic
 from core.solver import simulate
 
 from .schemas import Case
@@ -139,17 +140,13 @@ def write_outputs(result: dict, out_dir: str | Path) -> list[Path]:
     paths = [write_json_atomic(summary, out / "table2.json"), write_json_atomic(figures, out / "figures.json")]
     cols = ["id", "response", "axle", "error_percent", "paper_percent", "best_error_percent", "best_method",
             "error_percent_trimmed", "best_error_percent_trimmed"]
-    tmp = out / ".table2.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for r in result["rows"]:
-            w.writerow([r[c] if not isinstance(r[c], float) else f"{r[c]:.4f}" for c in cols])
-    tmp.replace(out / "table2.csv")
-    paths.append(out / "table2.csv")
-    md = out / "table2.md"
-    md.write_text(table2_markdown(result))
-    paths.append(md)
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(cols)
+    for r in result["rows"]:
+        w.writerow([r[c] if not isinstance(r[c], float) else f"{r[c]:.4f}" for c in cols])
+    paths.append(atomic_write(out / "table2.csv", lambda fh: fh.write(buf.getvalue().encode())))
+    paths.append(atomic_write(out / "table2.md", lambda fh: fh.write(table2_markdown(result).encode())))
     return paths
 
 

@@ -444,13 +444,9 @@ def _plate_static_field(bridge: PlateModel, xs: float, ys: float, response: str,
 
 def _station_modal_row(bridge: ModalModel, xs: float, ys: float, response: str, strain_formula: str) -> np.ndarray:
     """Mode shapes of the response at the station, shape (n_modes,) (as the solver reports them)."""
-    if response == "deflection":
-        row = bridge.shapes(np.array([xs]), np.array([ys]))
-    elif strain_formula == "three_node":
-        row = bridge.strains_three_node(np.array([xs]), np.array([ys]), bridge.default_strain_spacing_m)
-    else:
-        row = bridge.strains(np.array([xs]), np.array([ys]))
-    return np.asarray(row, dtype=float).reshape(-1)
+    kind = "deflection" if response == "deflection" else (
+        "strain_three_node" if strain_formula == "three_node" else "strain")
+    return bridge.station_rows(np.array([xs]), np.array([ys]), kind).reshape(-1)
 
 
 def _modal_field(bridge: ModalModel, xs: float, ys: float, response: str, strain_formula: str):

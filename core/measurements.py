@@ -157,7 +157,7 @@ def read_records(source: str | Path | io.TextIOBase) -> Records:
 
 def write_records(records: Records, path: str | Path) -> Path:
     """Write a measurements CSV atomically (full precision)."""
-    from .bridge.imported import atomic_write
+    from .fileio import atomic_write
 
     def write(fh):  # a binary file handle
         keys = list(records.channels)

@@ -26,10 +26,6 @@ class AxleResult:
     true_force_n: np.ndarray
     wheel_released: np.ndarray  # True where a wheel of this axle had lost contact
 
-    def on_bridge(self, length_m: float) -> np.ndarray:
-        """Boolean mask of the time steps at which the axle is on the bridge."""
-        return (self.position_x_m >= 0.0) & (self.position_x_m <= length_m)
-
 
 @dataclass(frozen=True)
 class StationResponse:

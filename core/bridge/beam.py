@@ -71,7 +71,3 @@ class BeamModel(ModalModel):
         else:
             raise ValueError(f"dx_order must be 0, 1 or 2, got {dx_order}")
         return self._amplitude * out
-
-    @property
-    def default_strain_spacing_m(self) -> float:
-        return self.length_m / 48.0

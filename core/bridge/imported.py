@@ -23,6 +23,7 @@ positive. A grid with a single ``y`` row describes a beam (width 0, ``y`` ignore
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -1034,6 +1035,19 @@ def write_modes(model_or_grid_data, path, x=None, y=None, *, strain: bool | None
 # ---------------------------------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=64)
+def _file_digest(path: str, size: int, mtime_ns: int) -> str:
+    """sha256 of a file; memoised by (path, size, mtime) so a cache hit does not re-read it."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as exc:
+        raise CaseError("bridge.file", f"cannot read modes file {path!r}: {exc.strerror or exc}") from None
+    return digest.hexdigest()
+
+
 def _freeze(value):
     """Nested lists/arrays -> nested tuples of floats (hashable, comparable)."""
     if value is None:
@@ -1144,14 +1158,11 @@ class ModalFileSpec:
         """Content hash (sha256) of the referenced file, for the modal cache key ('' for inline)."""
         if self.file is None:
             return ""
-        digest = hashlib.sha256()
         try:
-            with open(self.file, "rb") as fh:
-                for block in iter(lambda: fh.read(1 << 20), b""):
-                    digest.update(block)
+            st = os.stat(self.file)
         except OSError as exc:
             raise CaseError("bridge.file", f"cannot read modes file {self.file!r}: {exc.strerror or exc}") from None
-        return digest.hexdigest()
+        return _file_digest(os.path.abspath(self.file), st.st_size, st.st_mtime_ns)
 
     def build(self) -> GridModalModel:
         """Read or assemble the modes and build the :class:`GridModalModel`.
