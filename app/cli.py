@@ -191,17 +191,10 @@ class _Progress:
 
 
 def _cmd_identify(args) -> int:
-    from core.bridge.cache import modal_model
-    from core.measurements import identify_case_records, measured_result_dict, read_records
+    from core.measurements import identify_case, read_records
 
     case = load_case_file(args.case)
-    if case.identification is None:
-        raise InputError("identification: the case needs an 'identification' block")
-    core_case = case.to_core()
-    records = read_records(args.measurements)
-    bridge = modal_model(core_case.bridge)
-    ident, paths = identify_case_records(bridge, core_case, records)
-    out = measured_result_dict(bridge, records, ident, paths, core_case.vehicles)
+    out = identify_case(case.to_core(), read_records(args.measurements))
     write_json_atomic(out, args.output)
     for entry in out["axles"]:
         weight = entry.get("static_weight")

@@ -29,7 +29,10 @@ class Settings(BaseSettings):
     dask_address: str | None = Field(None, description="Dask scheduler address, e.g. tcp://10.0.0.5:8786; "
                                                        "setting it selects the 'dask' executor")
     max_sweep_cases: int = Field(1000, ge=1, le=100_000, description="Largest sweep grid accepted")
-    max_time_steps: int = Field(2_000_000, ge=1000, description="Largest simulation accepted (time steps)")
+    max_time_steps: int = Field(
+        200_000, ge=1000, description="Largest simulation accepted (time steps); the solver keeps mode shapes "
+                                      "under every wheel at every half step: ~0.8 GB at this limit with 6 wheels "
+                                      "and 20 modes")
     max_upload_bytes: int = Field(50_000_000, ge=1000, description="Largest measurements upload")
     page_size_limit: int = Field(200, ge=1, le=10_000, description="Largest page of GET /api/jobs")
 

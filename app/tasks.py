@@ -104,18 +104,14 @@ def run_identify_task(case_data: dict, csv_text: str, out_dir: str, cache_dir: s
     """Identify axle loads from measured records; writes the result like :func:`run_case_task`."""
     import io
 
-    from core.bridge.cache import modal_model
-    from core.measurements import identify_case_records, measured_result_dict, read_records
+    from core.measurements import identify_case, read_records
 
     from .schemas import Case
 
     if db_url and job_id and not _store(db_url).mark_running(job_id):
         raise JobCancelled(job_id)
     case = Case.model_validate(case_data).to_core()
-    records = read_records(io.StringIO(csv_text))
-    bridge = modal_model(case.bridge, cache_dir=cache_dir)
-    ident, paths = identify_case_records(bridge, case, records)
-    result = measured_result_dict(bridge, records, ident, paths, case.vehicles)
+    result = identify_case(case, read_records(io.StringIO(csv_text)), cache_dir=cache_dir)
     _write_result(result, Path(out_dir))
     return _summary(result)
 

@@ -228,12 +228,8 @@ def axle_paths(result, vehicles) -> list[AxlePath]:
     """Axle paths of a simulated run (positions from the vehicles' speeds, lanes and spacings)."""
     paths = []
     for ax in result.axles:
-        veh = vehicles[ax.vehicle]
-        if veh.track_m:
-            wheels = (veh.lateral_position_m - veh.track_m / 2, veh.lateral_position_m + veh.track_m / 2)
-        else:
-            wheels = (veh.lateral_position_m,)
-        paths.append(AxlePath(vehicle=ax.vehicle, axle=ax.axle, position_x_m=ax.position_x_m, wheel_y_m=wheels))
+        paths.append(AxlePath(vehicle=ax.vehicle, axle=ax.axle, position_x_m=ax.position_x_m,
+                              wheel_y_m=vehicles[ax.vehicle].wheel_y_m()))
     return paths
 
 

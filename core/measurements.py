@@ -186,10 +186,7 @@ def paths_from_vehicles(vehicles: Sequence, time_s: np.ndarray) -> list[AxlePath
     paths = []
     for iv, veh in enumerate(vehicles):
         offsets = veh.linear_model().axle_offsets_m
-        if veh.track_m:
-            wheels = (veh.lateral_position_m - veh.track_m / 2, veh.lateral_position_m + veh.track_m / 2)
-        else:
-            wheels = (veh.lateral_position_m,)
+        wheels = veh.wheel_y_m()
         front = veh.front_position_m(time_s)
         for a, off in enumerate(offsets):
             paths.append(AxlePath(vehicle=iv, axle=a, position_x_m=front - off, wheel_y_m=wheels))
@@ -288,3 +285,17 @@ def measured_result_dict(bridge, records: Records, ident, paths, vehicles) -> di
     block["noise_note"] = NOISE_NOTE
     out["identification"] = block
     return out
+
+
+def identify_case(case, records: Records, cache_dir=None) -> dict:
+    """A case's axle loads from measured records, as a result dictionary (``axleload.result/1``).
+
+    The one path the CLI (``axleload identify``) and the web service's identify jobs share.
+    """
+    from .bridge.cache import modal_model
+
+    if case.identification is None:  # before the modes are built
+        raise CaseError("identification", "the case needs an 'identification' block")
+    bridge = modal_model(case.bridge, cache_dir=cache_dir)
+    ident, paths = identify_case_records(bridge, case, records)
+    return measured_result_dict(bridge, records, ident, paths, case.vehicles)

@@ -114,10 +114,7 @@ def _flatten(vehicles: Sequence[Vehicle], models: Sequence[LinearVehicle]) -> _C
     for iv, (veh, mod) in enumerate(zip(vehicles, models)):
         sl = slice(base, base + mod.n_dof)
         mass[sl, sl], damp[sl, sl], stiff[sl, sl] = mod.mass, mod.damping, mod.stiffness
-        if veh.track_m:
-            wheels = (veh.lateral_position_m - veh.track_m / 2, veh.lateral_position_m + veh.track_m / 2)
-        else:
-            wheels = (veh.lateral_position_m,)
+        wheels = veh.wheel_y_m()
         share = 1.0 / len(wheels)
         for a in range(mod.n_axles):
             for y in wheels:
@@ -200,8 +197,8 @@ def check_layout(bridge: ModalModel, vehicles, stations) -> None:
         if veh.speed_m_s <= 0:
             raise CaseError(f"vehicles.{i}.speed", f"must be > 0 m/s, got {veh.speed_m_s}")
         if bridge.width_m > 0:
-            half = (veh.track_m or 0.0) / 2
-            lo, hi = veh.lateral_position_m - half, veh.lateral_position_m + half
+            wheels = veh.wheel_y_m()
+            lo, hi = min(wheels), max(wheels)
             if lo < 0 or hi > bridge.width_m:
                 raise CaseError(f"vehicles.{i}.lateral_position",
                                 f"wheels at y = {lo:g}..{hi:g} m leave the deck width 0..{bridge.width_m:g} m")

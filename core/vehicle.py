@@ -129,6 +129,13 @@ class Vehicle(abc.ABC):
     def linear_model(self) -> LinearVehicle:
         """The vehicle's :class:`LinearVehicle` form."""
 
+    def wheel_y_m(self) -> tuple[float, ...]:
+        """Lateral position of each wheel of an axle (m): one, or two ``track_m`` apart."""
+        if self.track_m:
+            half = self.track_m / 2
+            return (self.lateral_position_m - half, self.lateral_position_m + half)
+        return (self.lateral_position_m,)
+
     def _moving_time(self, time_s):
         """Time spent moving: a decelerating vehicle stops (it never reverses)."""
         t = np.asarray(time_s, dtype=float)
