@@ -263,9 +263,10 @@ class JobService:
         directory = self.job_dir(job_id)
         try:
             # Modes once per distinct bridge, into the shared disk cache, before the cases fan out.
+            # (on a worker: an eigen-solve does not belong in the web process)
             bridges = {json.dumps(c["case"]["bridge"], sort_keys=True): c["case"] for c in cases}
-            for case in bridges.values():
-                tasks.warm_modes(case, self.cache_dir)
+            for warm in [self.runner.submit(tasks.warm_modes, case, self.cache_dir) for case in bridges.values()]:
+                warm.result()
             futures = [self.runner.submit(tasks.run_case_task, c["case"], str(directory / "cases"), self.cache_dir,
                                           None, None, f"{i:05d}") for i, c in enumerate(cases)]
             with self._lock:
