@@ -21,7 +21,7 @@ from app.settings import Settings  # noqa: E402
 from core import presets  # noqa: E402
 
 
-def _wait(client, job_id: str, timeout_s: float = 600.0) -> dict:
+def _wait(client, job_id: str, timeout_s: float = 600.0, poll_s: float = 0.005) -> dict:
     t0 = time.perf_counter()
     while True:
         job = client.get(f"/api/jobs/{job_id}").json()
@@ -29,7 +29,7 @@ def _wait(client, job_id: str, timeout_s: float = 600.0) -> dict:
             return job
         if time.perf_counter() - t0 > timeout_s:
             raise TimeoutError(job_id)
-        time.sleep(0.005)
+        time.sleep(poll_s)
 
 
 def round_trip(repeats: int = 10) -> float:
@@ -57,7 +57,8 @@ def sweep_throughput(workers: int, n_cases: int = 100) -> float:
         warm = dict(sweep, seeds=list(range(1, 2 * workers + 1)))  # start the workers, build the modes
         _wait(client, client.post("/api/sweeps", json=warm).json()["id"])
         t0 = time.perf_counter()
-        job = _wait(client, client.post("/api/sweeps", json=sweep).json()["id"])
+        # Poll gently: the poller shares the two cores with the workers it measures.
+        job = _wait(client, client.post("/api/sweeps", json=sweep).json()["id"], poll_s=0.05)
         elapsed = time.perf_counter() - t0
         assert job["status"] == "successful" and job["summary"]["failed"] == 0, job
     return n_cases / elapsed
