@@ -26,13 +26,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from core.bridge.cache import clear_memory_cache, modal_model  # noqa: E402
-from core.bridge.plate import PlateSpec  # noqa: E402
+from core.presets import paper_slab  # noqa: E402
 from core.road import RoughnessSpec  # noqa: E402
 from core.solver import SolverSettings, Station, simulate  # noqa: E402
 from core.vehicle import DEFAULT_TRUCK, RigidBodyVehicle, SDOFVehicle  # noqa: E402
 
-SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
-            poisson_ratio=0.15, damping_ratio=0.02)
 PAPER_VEHICLE = dict(mass_kg=5000.0, stiffness_n_m=1.0e6, damping_ns_m=500.0, speed_m_s=10.0,
                      lateral_position_m=2.0)
 STATIONS = [Station("S5", 6.0, 4.0)]
@@ -54,7 +52,7 @@ def growth_exponent(sizes, times) -> float:
 
 
 def bench_modal_analysis(repeats=5):
-    spec = PlateSpec(**SLAB, n_modes=20, nx=48, ny=32)
+    spec = paper_slab(n_modes=20, nx=48, ny=32)
     return median_time(lambda: spec.build(), repeats)
 
 
@@ -79,7 +77,7 @@ def bench_modes(repeats=10):
     rows = []
     settings = SolverSettings(time_step_s=2e-4)  # keeps RK4 stable up to 80 modes of the slab (ω·dt ≈ 1.3)
     for n in (10, 20, 40, 80):
-        bridge = modal_model(PlateSpec(**SLAB, n_modes=n, nx=48, ny=32))
+        bridge = modal_model(paper_slab(n_modes=n, nx=48, ny=32))
         simulate(bridge, [vehicle], ROAD, STATIONS, settings)
         t = median_time(lambda: simulate(bridge, [vehicle], ROAD, STATIONS, settings), repeats)
         rows.append({"modes": n, "time_s": t})
@@ -137,7 +135,7 @@ def bench_identification(bridge, repeats=20):
 def main() -> int:
     clear_memory_cache()
     modal_s = bench_modal_analysis()
-    bridge = modal_model(PlateSpec(**SLAB, n_modes=20, nx=48, ny=32))
+    bridge = modal_model(paper_slab(n_modes=20, nx=48, ny=32))
     paper_s = bench_paper_case(bridge)
     steps = bench_steps(bridge)
     modes = bench_modes()

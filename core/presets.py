@@ -80,6 +80,17 @@ PAPER_TABLE2 = {
 PAPER_TWO_VEHICLES = {0: (5.15, 20.62), 1: (3.62, 17.09)}
 
 
+def paper_slab(n_modes: int = 20, nx: int = 48, ny: int = 32):
+    """The paper's slab as an engine :class:`~core.bridge.plate.PlateSpec` (from the baseline preset)."""
+    from .bridge.plate import PlateSpec
+
+    b = _BASELINE["bridge"]
+    return PlateSpec(length_m=b["length"], width_m=b["width"], thickness_m=b["thickness"],
+                     density_kg_m3=b["density"], elastic_modulus_pa=b["elastic_modulus"],
+                     poisson_ratio=b["poisson_ratio"], damping_ratio=b["damping_ratio"],
+                     n_modes=n_modes, nx=nx, ny=ny)
+
+
 def set_path(case: dict, path: str, value, strict: bool = False) -> None:
     """Set a dotted path (``"vehicles.0.speed"``) in a case dictionary; list indices are numbers.
 

@@ -20,20 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run as a script without installing the package
 
 from core.bridge.imported import read_modes, write_modes  # noqa: E402
-from core.bridge.plate import PlateSpec  # noqa: E402
+from core.presets import paper_slab  # noqa: E402
 
-SLAB = PlateSpec(
-    length_m=12.0,
-    width_m=8.0,
-    thickness_m=0.3,
-    density_kg_m3=2300.0,
-    elastic_modulus_pa=2.1e11,
-    poisson_ratio=0.15,
-    damping_ratio=0.02,
-    n_modes=5,
-    nx=24,
-    ny=16,
-)
+SLAB = paper_slab(n_modes=5, nx=24, ny=16)
 X = np.linspace(0.0, SLAB.length_m, 13)  # every 1 m along the span
 Y = np.linspace(0.0, SLAB.width_m, 5)  # every 2 m across
 
