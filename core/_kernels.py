@@ -25,55 +25,61 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def _forces(s, q, qd, z, zd, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst,
-            minv, cv, kv, qdd, zdd, P, fv):
-    """Accelerations of the coupled system and the contact forces at sub-step ``s``."""
-    n_m = q.size
-    n_v = z.size
+def _forces(s, m, q, qd, iq, z, zd, iz, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst,
+            minv, cv, kv, qdd, zdd, io, P, ip, fv):
+    """Accelerations of the coupled system and the contact forces at sub-step ``s``.
+
+    The state is row ``iq`` of ``q, qd`` (its first ``m`` modes) and row ``iz`` of ``z, zd``; the
+    accelerations go to row ``io`` of ``qdd, zdd`` and the forces to row ``ip`` of ``P``. Rows are
+    addressed by index, not passed as slices: a slice is an array view whose reference count numba
+    updates atomically, which cost more than this function's arithmetic when done a dozen times a step.
+    """
+    n_v = zd.shape[1]
     n_c = kc.size
-    for j in range(n_m):
-        qdd[j] = -c2[j] * qd[j] - omega2[j] * q[j]
+    for j in range(m):
+        qdd[io, j] = -c2[j] * qd[iq, j] - omega2[j] * q[iq, j]
     for i in range(n_v):
         acc = 0.0
         for l in range(n_v):
-            acc -= cv[i, l] * zd[l] + kv[i, l] * z[l]
+            acc -= cv[i, l] * zd[iz, l] + kv[i, l] * z[iz, l]
         fv[i] = acc
     for c in range(n_c):
-        on_deck = on[s, c]  # off the deck φ = vφ' = 0: the bridge terms are exactly zero, skip them
+        on_deck = on[s, c] and m > 0  # off the deck φ = vφ' = 0: the bridge terms are exactly zero, skip them
         if sep[c]:
             pdyn = -pst[c]
         else:
             w = 0.0
             wd = 0.0
             if on_deck:
-                for j in range(n_m):
-                    w += phi[s, c, j] * q[j]
-                    wd += phi[s, c, j] * qd[j] + vdphi[s, c, j] * q[j]
+                for j in range(m):
+                    w += phi[s, c, j] * q[iq, j]
+                    wd += phi[s, c, j] * qd[iq, j] + vdphi[s, c, j] * q[iq, j]
             az = 0.0
             azd = 0.0
             for i in range(n_v):
-                az += A[c, i] * z[i]
-                azd += A[c, i] * zd[i]
+                az += A[c, i] * z[iz, i]
+                azd += A[c, i] * zd[iz, i]
             pdyn = kc[c] * (az - w + r[s, c]) + cc[c] * (azd - wd + rd[s, c])
-        P[c] = pst[c] + pdyn
+        P[ip, c] = pst[c] + pdyn
         if on_deck:
-            for j in range(n_m):
-                qdd[j] += phi[s, c, j] * P[c]
+            pc = P[ip, c]
+            for j in range(m):
+                qdd[io, j] += phi[s, c, j] * pc
         for i in range(n_v):
             fv[i] -= A[c, i] * pdyn
     for i in range(n_v):
         acc = 0.0
         for l in range(n_v):
             acc += minv[i, l] * fv[l]
-        zdd[i] = acc
+        zdd[io, i] = acc
 
 
-@njit(cache=True)
-def _release(P, kc, sep):
-    """Mark contacts that pull (P < 0) as released; True if any was newly released."""
+@njit(cache=True, inline="always")
+def _release(P, ip, kc, sep):
+    """Mark contacts that pull (row ``ip`` of ``P`` < 0) as released; True if any was newly released."""
     changed = False
-    for c in range(P.size):
-        if kc[c] > 0.0 and P[c] < 0.0 and not sep[c]:
+    for c in range(kc.size):
+        if kc[c] > 0.0 and P[ip, c] < 0.0 and not sep[c]:
             sep[c] = True
             changed = True
     return changed
@@ -90,18 +96,18 @@ _FLUSH_EVERY = 16
 
 
 @njit(cache=True, inline="always")
-def _flush_tiny(row):
-    for j in range(row.size):
-        if abs(row[j]) < TINY_STATE:
-            row[j] = 0.0
+def _flush_tiny(a, i, m):
+    """Set the components of row ``i`` of ``a`` (its first ``m``) smaller than TINY_STATE to zero."""
+    for j in range(m):
+        if abs(a[i, j]) < TINY_STATE:
+            a[i, j] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _copy(src, dst):
-    """``dst[:] = src`` as a plain loop (numba's slice assignment costs tens of ns per call, several
-    times per step)."""
-    for j in range(dst.size):
-        dst[j] = src[j]
+def _copy_row(src, i, dst, k, m):
+    """``dst[k, :m] = src[i, :m]`` as a plain loop on indices (see :func:`_forces` on views)."""
+    for j in range(m):
+        dst[k, j] = src[i, j]
 
 
 @njit(cache=True)
@@ -118,15 +124,17 @@ def rk4_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, 
     fv = np.empty(n_v)
     sep = np.zeros(n_c, dtype=np.bool_)
     none = np.zeros(n_c, dtype=np.bool_)
+    # Stage k's state is (qt[k], kq[k]) and (zt[k], kz[k]): its velocity is also its slope kq[k],
+    # and kqd[k], kzd[k] are its accelerations. Rows are addressed by index throughout, and copies
+    # are plain loops: a slice, or an inlined helper taking small arrays, has numba update reference
+    # counts atomically at every use, which cost more than a step's arithmetic at 20 modes.
     kq = np.empty((4, n_m))
     kqd = np.empty((4, n_m))
     kz = np.empty((4, n_v))
     kzd = np.empty((4, n_v))
-    qt = np.empty(n_m)
-    qdt = np.empty(n_m)
-    zt = np.empty(n_v)
-    zdt = np.empty(n_v)
-    Pt = np.empty(n_c)
+    qt = np.empty((4, n_m))
+    zt = np.empty((4, n_v))
+    Pt = np.empty((1, n_c))
     half = 0.5 * dt
     # A bridge at rest with no wheel on it stays exactly at rest: until a wheel arrives, only the
     # vehicles are integrated (m = 0 modes; the skipped modal arithmetic would give exact zeros).
@@ -152,27 +160,29 @@ def rk4_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, 
         for _attempt in range(n_c + 1):
             # stage 1
             if reuse:
-                _copy(qdd[n], kqd[0])
-                _copy(zdd[n], kzd[0])
+                for j in range(m):
+                    kqd[0, j] = qdd[n, j]
+                for j in range(n_v):
+                    kzd[0, j] = zdd[n, j]
                 reuse = False
             else:
-                _forces(s0, q[n, :m], qd[n, :m], z[n], zd[n], sep, omega2, c2, phi, vdphi, on, r, rd, A, kc,
-                        cc, pst, minv, cv, kv, kqd[0, :m], kzd[0], Pt, fv)
-            _copy(qd[n], kq[0])
-            _copy(zd[n], kz[0])
+                _forces(s0, m, q, qd, n, z, zd, n, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst,
+                        minv, cv, kv, kqd, kzd, 0, Pt, 0, fv)
+            for j in range(m):
+                kq[0, j] = qd[n, j]
+            for j in range(n_v):
+                kz[0, j] = zd[n, j]
             for stage in range(1, 4):
                 h = half if stage < 3 else dt
                 s = s0 + 1 if stage < 3 else s0 + 2
                 for j in range(m):
-                    qt[j] = q[n, j] + h * kq[stage - 1, j]
-                    qdt[j] = qd[n, j] + h * kqd[stage - 1, j]
+                    qt[stage, j] = q[n, j] + h * kq[stage - 1, j]
+                    kq[stage, j] = qd[n, j] + h * kqd[stage - 1, j]
                 for i in range(n_v):
-                    zt[i] = z[n, i] + h * kz[stage - 1, i]
-                    zdt[i] = zd[n, i] + h * kzd[stage - 1, i]
-                _forces(s, qt[:m], qdt[:m], zt, zdt, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst,
-                        minv, cv, kv, kqd[stage, :m], kzd[stage], Pt, fv)
-                _copy(qdt, kq[stage])
-                _copy(zdt, kz[stage])
+                    zt[stage, i] = z[n, i] + h * kz[stage - 1, i]
+                    kz[stage, i] = zd[n, i] + h * kzd[stage - 1, i]
+                _forces(s, m, qt, kq, stage, zt, kz, stage, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc,
+                        pst, minv, cv, kv, kqd, kzd, stage, Pt, 0, fv)
             w6 = dt / 6.0
             for j in range(m):
                 q[n + 1, j] = q[n, j] + w6 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
@@ -181,25 +191,25 @@ def rk4_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, 
                 z[n + 1, i] = z[n, i] + w6 * (kz[0, i] + 2.0 * kz[1, i] + 2.0 * kz[2, i] + kz[3, i])
                 zd[n + 1, i] = zd[n, i] + w6 * (kzd[0, i] + 2.0 * kzd[1, i] + 2.0 * kzd[2, i] + kzd[3, i])
             if n % _FLUSH_EVERY == 0:
-                _flush_tiny(q[n + 1, :m])
-                _flush_tiny(qd[n + 1, :m])
+                _flush_tiny(q, n + 1, m)
+                _flush_tiny(qd, n + 1, m)
             if not allow_release:
                 break
             # Written straight into row n + 1: on the last attempt these are the accelerations and
             # forces at the new state with every contact on, which is what is recorded below.
-            _forces(s0 + 2, q[n + 1, :m], qd[n + 1, :m], z[n + 1], zd[n + 1], none, omega2, c2, phi, vdphi,
-                    on, r, rd, A, kc, cc, pst, minv, cv, kv, qdd[n + 1, :m], zdd[n + 1], P[n + 1], fv)
-            if not _release(P[n + 1], kc, sep):
+            _forces(s0 + 2, m, q, qd, n + 1, z, zd, n + 1, none, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc,
+                    pst, minv, cv, kv, qdd, zdd, n + 1, P, n + 1, fv)
+            if not _release(P, n + 1, kc, sep):
                 break
         # Record accelerations and forces at the new state; contacts that pull there are released.
         for c in range(n_c):
             sep[c] = False
         if not allow_release:
-            _forces(s0 + 2, q[n + 1, :m], qd[n + 1, :m], z[n + 1], zd[n + 1], sep, omega2, c2, phi, vdphi,
-                    on, r, rd, A, kc, cc, pst, minv, cv, kv, qdd[n + 1, :m], zdd[n + 1], P[n + 1], fv)
-        if allow_release and _release(P[n + 1], kc, sep):
-            _forces(s0 + 2, q[n + 1, :m], qd[n + 1, :m], z[n + 1], zd[n + 1], sep, omega2, c2, phi, vdphi,
-                    on, r, rd, A, kc, cc, pst, minv, cv, kv, qdd[n + 1, :m], zdd[n + 1], P[n + 1], fv)
+            _forces(s0 + 2, m, q, qd, n + 1, z, zd, n + 1, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc,
+                    pst, minv, cv, kv, qdd, zdd, n + 1, P, n + 1, fv)
+        if allow_release and _release(P, n + 1, kc, sep):
+            _forces(s0 + 2, m, q, qd, n + 1, z, zd, n + 1, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc,
+                    pst, minv, cv, kv, qdd, zdd, n + 1, P, n + 1, fv)
         for c in range(n_c):
             released[n + 1, c] = sep[c]
 
@@ -212,8 +222,8 @@ def initial_accelerations(omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst, min
     n_c = kc.size
     sep = np.zeros(n_c, dtype=np.bool_)
     fv = np.empty(n_v)
-    _forces(0, q[0], qd[0], z[0], zd[0], sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst,
-            minv, cv, kv, qdd[0], zdd[0], P[0], fv)
+    _forces(0, omega2.size, q, qd, 0, z, zd, 0, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst,
+            minv, cv, kv, qdd, zdd, 0, P, 0, fv)
     released[0, :] = sep
 
 
@@ -296,9 +306,9 @@ def newmark_steps_dense(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A
     fv = np.empty(n_v)
     sep = np.zeros(n_c, dtype=np.bool_)
     none = np.zeros(n_c, dtype=np.bool_)
-    qt = np.empty(n_m)
-    zt = np.empty(n_v)
-    Pt = np.empty(n_c)
+    qt = np.empty((1, n_m))  # accelerations and forces of a trial state, as one-row arrays
+    zt = np.empty((1, n_v))
+    Pt = np.empty((1, n_c))
     for step in range(n_start, n_end):
         s1 = stride * (step + 1)
         u[:n_m] = q[step]
@@ -322,13 +332,13 @@ def newmark_steps_dense(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A
             zdd[step + 1] = uddn[n_m:]
             if not allow_release:
                 break
-            _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], none, omega2, c2, phi,
-                    vdphi, on, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, Pt, fv)
-            if not _release(Pt, kc, sep):
+            _forces(s1, n_m, q, qd, step + 1, z, zd, step + 1, none, omega2, c2, phi, vdphi, on, r, rd, A, kc,
+                    cc, pst, minv, cv, kv, qt, zt, 0, Pt, 0, fv)
+            if not _release(Pt, 0, kc, sep):
                 break
         # Contact forces at the new state, consistent with the contacts released in this step.
-        _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], sep, omega2, c2, phi,
-                vdphi, on, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, P[step + 1], fv)
+        _forces(s1, n_m, q, qd, step + 1, z, zd, step + 1, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc,
+                cc, pst, minv, cv, kv, qt, zt, 0, P, step + 1, fv)
         released[step + 1, :] = sep
 
 
@@ -416,9 +426,9 @@ def newmark_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A, kc, 
     fv = np.empty(n_v)
     sep = np.zeros(n_c, dtype=np.bool_)
     none = np.zeros(n_c, dtype=np.bool_)
-    qt = np.empty(n_m)
-    zt = np.empty(n_v)
-    Pt = np.empty(n_c)
+    qt = np.empty((1, n_m))  # accelerations and forces of a trial state, as one-row arrays
+    zt = np.empty((1, n_v))
+    Pt = np.empty((1, n_c))
     for step in range(n_start, n_end):
         s1 = stride * (step + 1)
         for j in range(n_m):
@@ -521,23 +531,23 @@ def newmark_steps(n_start, n_end, dt, omega2, c2, phi, vdphi, on, r, rd, A, kc, 
                 zd[step + 1, i] = zd[step, i] + dt * ((1.0 - gamma) * zdd[step, i] + gamma * uddn)
                 zdd[step + 1, i] = uddn
             if step % _FLUSH_EVERY == 0:
-                _flush_tiny(q[step + 1])
-                _flush_tiny(qd[step + 1])
-                _flush_tiny(qdd[step + 1])
+                _flush_tiny(q, step + 1, n_m)
+                _flush_tiny(qd, step + 1, n_m)
+                _flush_tiny(qdd, step + 1, n_m)
             if not allow_release:
                 break
-            _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], none, omega2, c2, phi,
-                    vdphi, on, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, Pt, fv)
-            if not _release(Pt, kc, sep):
+            _forces(s1, n_m, q, qd, step + 1, z, zd, step + 1, none, omega2, c2, phi, vdphi, on, r, rd, A, kc,
+                    cc, pst, minv, cv, kv, qt, zt, 0, Pt, 0, fv)
+            if not _release(Pt, 0, kc, sep):
                 break
             any_released = True
         # Contact forces at the new state, consistent with the contacts released in this step (when
         # none was, the check above has just computed them).
         if allow_release and not any_released:
-            _copy(Pt, P[step + 1])
+            _copy_row(Pt, 0, P, step + 1, n_c)
         else:
-            _forces(s1, q[step + 1], qd[step + 1], z[step + 1], zd[step + 1], sep, omega2, c2, phi,
-                    vdphi, on, r, rd, A, kc, cc, pst, minv, cv, kv, qt, zt, P[step + 1], fv)
+            _forces(s1, n_m, q, qd, step + 1, z, zd, step + 1, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc,
+                    cc, pst, minv, cv, kv, qt, zt, 0, P, step + 1, fv)
         for c in range(n_c):
             released[step + 1, c] = sep[c]
 
