@@ -228,6 +228,21 @@ def initial_accelerations(omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst, min
 
 
 @njit(cache=True)
+def max_abs_over_steps(a, stride, out):
+    """``out[c, j] = max_s |a[s, c, j]|`` over every ``stride``-th sub-step ``s`` of ``a`` (n_sub, n_c, n_m):
+    one pass where ``np.max(np.abs(a[::stride]), axis=0)`` makes two and a temporary."""
+    for c in range(a.shape[1]):
+        for j in range(a.shape[2]):
+            out[c, j] = 0.0
+    for s in range(0, a.shape[0], stride):
+        for c in range(a.shape[1]):
+            for j in range(a.shape[2]):
+                v = abs(a[s, c, j])
+                if v > out[c, j]:
+                    out[c, j] = v
+
+
+@njit(cache=True)
 def _assemble(s, sep, omega2, c2, phi, vdphi, on, r, rd, A, kc, cc, pst, mv, cv, kv, M, C, K, f):
     """Coupled mass, damping, stiffness and load of ``[q; z]`` at sub-step ``s``."""
     n_m = omega2.size
@@ -811,6 +826,7 @@ def warm_up() -> None:
     s = state()
     initial_accelerations(*args, minv, cv, kv, *s)
     rk4_steps(0, 2, 0.01, *args, minv, cv, kv, True, *s)
+    max_abs_over_steps(phi, 1, np.empty((n_c, n_m)))
     newmark_steps(0, 2, 0.01, *args, mv, minv, cv, kv, True, *state(), 1)  # stride passed as the solver does
     sine_series(np.zeros(2), 3, np.empty((2, 3)), np.empty((2, 3)))
     running_median(np.zeros((4, 1)), 3, np.empty((4, 1)))

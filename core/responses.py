@@ -79,16 +79,25 @@ def static_correction(bridge: ModalModel, fields: Sequence[tuple[Station, str]],
         Deflection (m) or strain (−) to add to each modal record.
     """
     n_t, n_c = x_c.shape
+    out = np.zeros((n_t, len(fields)))
     on = (x_c >= 0.0) & (x_c <= bridge.length_m)
     if not fields or not on.any():
-        return np.zeros((n_t, len(fields)))
-    # The truncated modal flexibility of every field at once: one (n_t·n_c, n_m) × (n_m, n_fields) product.
-    weights = np.ascontiguousarray((np.asarray(rows, dtype=float) / bridge.omegas**2).T)
-    modal = (np.ascontiguousarray(phi_c).reshape(n_t * n_c, -1) @ weights).reshape(n_t, n_c, len(fields))
+        return out
+    # Only the (step, contact) pairs on the deck contribute (off it φ = 0 and there is no static
+    # field); np.nonzero orders them by step, then contact.
+    steps, contacts = np.nonzero(on)
     surfaces = influence_surfaces(bridge, fields, strain_formula, patch)
-    static = np.zeros((n_t, n_c, len(fields)))
-    static[on] = influence_matrix(surfaces, x_c[on], np.asarray(y_c)[on])
-    return np.einsum("tc,tck->tk", forces, static - modal)
+    static = influence_matrix(surfaces, x_c[on], np.asarray(y_c)[on])  # (n_on, n_fields)
+    # The truncated modal flexibility of every field at once: one (n_on, n_m) × (n_m, n_fields) product.
+    weights = np.ascontiguousarray((np.asarray(rows, dtype=float) / bridge.omegas**2).T)
+    static -= phi_c[steps, contacts] @ weights
+    static *= forces[steps, contacts][:, None]
+    if n_c == 1:
+        out[steps] = static
+    else:  # sum the contacts of each step, in contact order
+        first = np.flatnonzero(np.diff(steps, prepend=-1))
+        out[steps[first]] = np.add.reduceat(static, first, axis=0)
+    return out
 
 
 def _modal_history(values, n_modes: int, name: str) -> np.ndarray:

@@ -18,6 +18,7 @@ Integrators
 """
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Callable, Sequence
@@ -99,6 +100,15 @@ class _Contacts:
     axle_static_load: np.ndarray  # (n_axles,)
     axle_lateral_m: np.ndarray  # (n_axles,)
     axle_offset_m: np.ndarray  # (n_axles,)
+    mass_inverse: np.ndarray  # (n_v, n_v)
+    stability_terms: tuple  # stability.vehicle_terms of the vehicle matrices
+
+
+@functools.lru_cache(maxsize=16)
+def _contacts_of(vehicles: tuple) -> _Contacts:
+    """:func:`_flatten` kept by value: vehicles are frozen dataclasses, and every run of a case (a
+    sweep's, the dashboard's reruns) flattens the same ones. Its arrays are shared: read them only."""
+    return _flatten(vehicles, [v.linear_model() for v in vehicles])
 
 
 def _flatten(vehicles: Sequence[Vehicle], models: Sequence[LinearVehicle]) -> _Contacts:
@@ -134,15 +144,18 @@ def _flatten(vehicles: Sequence[Vehicle], models: Sequence[LinearVehicle]) -> _C
             ax_rows["offset"].append(mod.axle_offsets_m[a])
             n_axles += 1
         base += mod.n_dof
+    dof_map = np.array(rows["map"], float).reshape(len(rows["k"]), n_v)
     return _Contacts(
         vehicle=np.array(rows["vehicle"], int), axle=np.array(rows["axle"], int),
         offset_m=np.array(rows["offset"], float), y_m=np.array(rows["y"], float),
-        dof_map=np.array(rows["map"], float).reshape(len(rows["k"]), n_v),
+        dof_map=dof_map,
         stiffness=np.array(rows["k"], float), damping=np.array(rows["c"], float),
         static_load=np.array(rows["p"], float), mass=mass, damping_matrix=damp,
         stiffness_matrix=stiff, axle_vehicle=np.array(ax_rows["vehicle"], int),
         axle_index=np.array(ax_rows["index"], int), axle_static_load=np.array(ax_rows["p"], float),
         axle_lateral_m=np.array(ax_rows["y"], float), axle_offset_m=np.array(ax_rows["offset"], float),
+        mass_inverse=np.linalg.inv(mass) if n_v else np.zeros((0, 0)),
+        stability_terms=stability.vehicle_terms(dof_map, mass, damp, stiff),
     )
 
 
@@ -176,7 +189,7 @@ def _check_rk4_coupled(dt, omega2, c2, phi, vdphi, contacts: "_Contacts", minv) 
     """Refuse RK4 when the coupled vehicle–bridge system is unstable at this step."""
     found = stability.rk4_coupled_check(dt, omega2, c2, phi, vdphi, contacts.dof_map, contacts.stiffness,
                                         contacts.damping, contacts.mass, minv, contacts.damping_matrix,
-                                        contacts.stiffness_matrix)
+                                        contacts.stiffness_matrix, contacts.stability_terms)
     if found is None:
         return
     z_dt, dt_max = found
@@ -203,7 +216,7 @@ def _growth_limits(omega2: np.ndarray, phi: np.ndarray, contacts: "_Contacts", r
     load = float(np.sum(np.abs(contacts.static_load))) or 1.0
     if omega2.size:
         # (n_m,) largest |φ_j| under any wheel; every 8th sub-step is plenty for a scale
-        reach = np.max(np.abs(phi[::8]), axis=(0, 1)) if phi.size else np.zeros(omega2.size)
+        reach = np.max(stability.contact_maxima(phi, 8), axis=0, initial=0.0)
         q_scale = float(np.max(load * reach / omega2))
     else:
         q_scale = 0.0
@@ -259,7 +272,10 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     models = [v.linear_model() for v in vehicles]
     if settings.integrator == "rk4":
         _check_rk4(bridge, models, dt)
-    contacts = _flatten(vehicles, models)
+    try:
+        contacts = _contacts_of(tuple(vehicles))
+    except TypeError:  # a vehicle class that is not hashable
+        contacts = _flatten(vehicles, models)
     duration = crossing_duration_s(vehicles, bridge.length_m, models) + settings.free_vibration_s
     n_t = int(math.ceil(duration / dt - 1e-9)) + 1
     time = np.arange(n_t) * dt
@@ -330,7 +346,7 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     released = np.zeros((n_t, n_c), dtype=bool)
     omega2 = bridge.omegas**2
     c2 = 2.0 * bridge.damping_ratios * bridge.omegas
-    minv = np.linalg.inv(contacts.mass) if n_v else np.zeros((0, 0))
+    minv = contacts.mass_inverse
     if settings.integrator == "rk4":
         _check_rk4_coupled(dt, omega2, c2, phi, vdphi, contacts, minv)
     # At rest in static equilibrium at the start positions. A wheel already on the span meets a
@@ -354,7 +370,7 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
 
     # Chunks bound how far a diverging run gets before the growth check stops it (and pace progress).
     n_chunks = max(20 if progress is not None else 1, int(math.ceil((n_t - 1) / _GROWTH_CHECK_STEPS)))
-    edges = np.linspace(0, n_t - 1, n_chunks + 1).astype(int)
+    edges = [k * (n_t - 1) // n_chunks for k in range(n_chunks + 1)]
     limits = _growth_limits(omega2, phi, contacts, r)
     for a, b in zip(edges[:-1], edges[1:]):
         if b <= a:

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _kernels
+
 #: Radius of the largest half-disc about 0 in the left half-plane inside RK4's stability region
 #: (the boundary comes closest, ≈ 2.62, near 126°; 2.83 on the imaginary axis, 2.785 on the real one).
 RK4_SAFE_RADIUS = 2.6
@@ -47,7 +49,25 @@ def _weighted_norm(matrix: np.ndarray, chol_inv: np.ndarray) -> float:
     return float(np.linalg.norm(chol_inv @ matrix @ chol_inv.T, 2))
 
 
-def eigenvalue_bound(omega2, c2, phi, vdphi, A, kc, cc, mass, damping, stiffness) -> float:
+def contact_maxima(a: np.ndarray, stride: int) -> np.ndarray:
+    """(n_c, n_m) largest |a[s, c, j]| over every ``stride``-th sub-step (zeros when there is none)."""
+    out = np.zeros(a.shape[1:])
+    if a.size:
+        _kernels.max_abs_over_steps(a, stride, out)
+    return out
+
+
+def vehicle_terms(A, mass, damping, stiffness) -> tuple[np.ndarray, float, float]:
+    """The vehicles' part of :func:`eigenvalue_bound`, which depends on nothing else: per contact
+    ``A_cᵀ M⁻¹ A_c`` (1/kg), and the norms of ``M⁻¹ᐟ² K M⁻¹ᐟ²`` (rad²/s²) and ``M⁻¹ᐟ² C M⁻¹ᐟ²`` (1/s)."""
+    if not mass.shape[0]:
+        return np.zeros(A.shape[0]), 0.0, 0.0
+    chol_inv = np.linalg.inv(np.linalg.cholesky(mass))
+    a = np.sum((A @ chol_inv.T) ** 2, axis=1)  # A_cᵀ M⁻¹ A_c = |L⁻¹ A_c|²
+    return a, _weighted_norm(stiffness, chol_inv), _weighted_norm(damping, chol_inv)
+
+
+def eigenvalue_bound(omega2, c2, phi, vdphi, A, kc, cc, mass, damping, stiffness, vehicle=None) -> float:
     """Upper bound (rad/s) on |λ| of the coupled system at every instant of the crossing.
 
     Parameters
@@ -62,22 +82,15 @@ def eigenvalue_bound(omega2, c2, phi, vdphi, A, kc, cc, mass, damping, stiffness
         Contact stiffness (N/m) and damping (N·s/m).
     mass, damping, stiffness : ndarray (n_v, n_v)
         The vehicles' internal matrices (block diagonal over vehicles).
+    vehicle : tuple, optional
+        :func:`vehicle_terms` of these, when already known.
     """
-    n_v = mass.shape[0]
     # Contacts move smoothly: ~500 instants of the crossing bound it (the 2.6 radius leaves margin),
     # and Σ_j max_t φ_cj² ≥ max_t |φ_c(t)|² needs one cheap pass over them.
     stride = max(1, phi.shape[0] // 512)
-    phi, vdphi = phi[::stride], vdphi[::stride]
-    phi2 = np.sum(np.max(np.abs(phi), axis=0)**2, axis=1) if phi.size else np.zeros(kc.size)
-    slope = np.sqrt(np.sum(np.max(np.abs(vdphi), axis=0)**2, axis=1)) if vdphi.size else np.zeros(kc.size)
-    if n_v:
-        chol_inv = np.linalg.inv(np.linalg.cholesky(mass))
-        a = np.sum((A @ chol_inv.T) ** 2, axis=1)  # A_cᵀ M⁻¹ A_c = |L⁻¹ A_c|²
-        k_vehicle = _weighted_norm(stiffness, chol_inv)
-        c_vehicle = _weighted_norm(damping, chol_inv)
-    else:
-        a = np.zeros(kc.size)
-        k_vehicle = c_vehicle = 0.0
+    phi2 = np.sum(contact_maxima(phi, stride)**2, axis=1)
+    slope = np.sqrt(np.sum(contact_maxima(vdphi, stride)**2, axis=1))
+    a, k_vehicle, c_vehicle = vehicle_terms(A, mass, damping, stiffness) if vehicle is None else vehicle
     k_bridge = float(np.max(omega2)) if omega2.size else 0.0
     c_bridge = float(np.max(c2)) if c2.size else 0.0
     reach = phi2 + a
@@ -143,13 +156,13 @@ def largest_stable_rk4_step(eigenvalues: np.ndarray) -> float:
     return lo
 
 
-def rk4_coupled_check(dt: float, omega2, c2, phi, vdphi, A, kc, cc, mass, minv, damping, stiffness):
+def rk4_coupled_check(dt: float, omega2, c2, phi, vdphi, A, kc, cc, mass, minv, damping, stiffness, vehicle=None):
     """None if RK4 at step ``dt`` (s) is stable for the coupled system, else ``(|λ|·dt, dt_max)``.
 
     ``|λ|·dt`` is for the most amplified eigenvalue found, ``dt_max`` the largest stable step for
     the instants analysed.
     """
-    if eigenvalue_bound(omega2, c2, phi, vdphi, A, kc, cc, mass, damping, stiffness) * dt <= RK4_SAFE_RADIUS:
+    if eigenvalue_bound(omega2, c2, phi, vdphi, A, kc, cc, mass, damping, stiffness, vehicle) * dt <= RK4_SAFE_RADIUS:
         return None
     lam = coupled_eigenvalues(omega2, c2, phi, vdphi, A, kc, cc, minv, damping, stiffness)
     growth = rk4_amplification(lam * dt)

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import hashlib
 import importlib
 import json
@@ -154,9 +155,26 @@ def cache_key(spec) -> str:
     if not (dataclasses.is_dataclass(spec) and not isinstance(spec, type)):
         raise TypeError(f"a bridge spec must be a dataclass instance, got {type(spec).__name__}")
     token_fn = getattr(spec, "cache_token", None)
-    token = str(token_fn()) if callable(token_fn) else ""
+    if not callable(token_fn):
+        try:
+            return _content_key(spec, CACHE_FORMAT_VERSION)
+        except TypeError:  # an unhashable spec (a list or array field), or no canonical form: below
+            pass
+    return _key_of(spec, str(token_fn()) if callable(token_fn) else "", CACHE_FORMAT_VERSION)
+
+
+@functools.lru_cache(maxsize=256)
+def _content_key(spec, version: int) -> str:
+    """:func:`cache_key` of a spec without a token, kept by value: specs are frozen dataclasses, so
+    equal specs have one content, and hashing one costs a microsecond where its canonical JSON costs
+    tens (every run of a case asks for its bridge's key). A spec with a token (a file's hash) is keyed
+    afresh each time: the file may have changed."""
+    return _key_of(spec, "", version)
+
+
+def _key_of(spec, token: str, version: int) -> str:
     payload = {
-        "version": CACHE_FORMAT_VERSION,
+        "version": version,
         "spec": _canonical(spec),
         "token": token,
     }
