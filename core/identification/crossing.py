@@ -198,8 +198,22 @@ def noise_std(records: np.ndarray) -> np.ndarray:
     records : ndarray (n_t, n_channels)
     """
     d2 = np.diff(records, n=2, axis=0)
-    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    mad = _column_median(np.abs(d2 - _column_median(d2)))
     return 1.4826 * mad / np.sqrt(6.0)
+
+
+def _column_median(a: np.ndarray) -> np.ndarray:
+    """``np.median(a, axis=0)``, the same numbers, from one partition of the rows of ``a.T`` (numpy's
+    median partitions along the strided axis, several times slower on a record's columns)."""
+    n = a.shape[0]
+    if n == 0 or np.isnan(a).any():
+        return np.median(a, axis=0)  # its empty and NaN conventions
+    k = n // 2
+    rows = np.ascontiguousarray(a.T)
+    if n % 2:
+        return np.partition(rows, k, axis=1)[:, k]
+    part = np.partition(rows, [k - 1, k], axis=1)
+    return (part[:, k - 1] + part[:, k]) / 2.0
 
 
 def local_noise_std(records: np.ndarray, window: int = 101) -> np.ndarray:

@@ -6,7 +6,7 @@ from core.bridge.plate import PlateSpec
 from core.errors import CaseError
 from core.identification import IdentificationSettings, Measurements, NoiseSpec, Problem, add_noise, identify, \
     measurements_from_simulation
-from core.identification.crossing import noise_std
+from core.identification.crossing import _column_median, noise_std
 from core.identification.per_step import choose_lambda_per_step, solve_per_step
 from core.kinematics import AxlePath, axle_paths
 from core.influence import influence_surface
@@ -188,6 +188,16 @@ def test_noise_models():
     assert np.array_equal(add_noise(clean, NoiseSpec(level=0.0), rng), clean)
     # The noise estimate from second differences sees white noise, not the smooth signal.
     assert noise_std((clean + 0.01 * rng.standard_normal(clean.size))[:, None])[0] == pytest.approx(0.01, rel=0.05)
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (2, 3), (7, 2), (2198, 1), (2199, 4)])
+def test_column_median_is_numpys_median(shape):
+    """The noise estimate's median (one partition of the transposed record) gives numpy's numbers
+    exactly, for odd and even lengths, and keeps numpy's NaN rule."""
+    a = np.random.default_rng(sum(shape)).standard_normal(shape)
+    assert np.array_equal(_column_median(a), np.median(a, axis=0))
+    a[0, 0] = np.nan
+    assert np.array_equal(_column_median(a), np.median(a, axis=0), equal_nan=True)
 
 
 def test_noise_is_seeded_and_applied_to_every_channel(baseline_run):
