@@ -23,11 +23,13 @@ The four element integrals a Kirchhoff plate needs (``∫N N``, ``∫N' N'``, ``
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit
+
+if TYPE_CHECKING:  # for annotations; the functions import it, few runs need it
+    import scipy.sparse as sp
 
 __all__ = [
     "HermiteMatrices",
@@ -155,6 +157,7 @@ def assemble(element_matrix: np.ndarray, n_el: int) -> sp.csr_matrix:
     scipy.sparse.csr_matrix, shape (2(n_el+1), 2(n_el+1))
         Element ``e`` is added to the block of rows/columns ``2e .. 2e+3``.
     """
+    import scipy.sparse as sp  # lazily: a run on cached modes never needs it
     n_el = int(n_el)
     if n_el < 1:
         raise ValueError(f"n_el must be >= 1, got {n_el}")

@@ -42,10 +42,12 @@ import logging
 import math
 import numbers
 import time
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
-import scipy.sparse as sp
+
+if TYPE_CHECKING:  # for annotations; the functions import it, few runs need it
+    import scipy.sparse as sp
 
 from core import contact, hermite
 from core.bridge.base import ModalModel
@@ -200,6 +202,7 @@ def _interpolation(spec: PlateSpec, x, y, dx_order: int, dy_order: int) -> sp.cs
     point on one, the row holds the mean of both elements' values (32 entries; 64 at a mesh node
     when both directions are differentiated twice).
     """
+    import scipy.sparse as sp  # lazily: a run on cached modes never needs it
     if dx_order not in (0, 1, 2) or dy_order not in (0, 1, 2):
         raise ValueError(f"derivative orders must be 0, 1 or 2, got dx={dx_order}, dy={dy_order}")
     x, y = _points(x, y)
@@ -275,6 +278,7 @@ class PlateFE:
     """
 
     def __init__(self, spec: PlateSpec):
+        import scipy.sparse as sp  # lazily: a run on cached modes never needs it
         self.spec = spec
         self.n_x_dofs = hermite.n_dofs(spec.nx)
         self.n_y_dofs = hermite.n_dofs(spec.ny)
@@ -385,6 +389,7 @@ class PlateFE:
 
         Second derivatives at element boundaries are the mean of the two one-sided limits.
         """
+        import scipy.sparse as sp  # lazily: a run on cached modes never needs it
         s = _interpolation(self.spec, x, y, dx_order, dy_order)
         cols = self._full_to_free[s.indices]
         data = np.where(cols >= 0, s.data, 0.0)  # constrained DOFs contribute nothing

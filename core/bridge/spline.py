@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 __all__ = ["GridInterpolant"]
 
@@ -145,6 +144,8 @@ class GridInterpolant:
             weights = (wy[:, :, None] * wx[:, None, :]).reshape(n, -1)
         if keep is not None:
             weights = weights * keep[:, None]
+        import scipy.sparse as sp  # lazily: a run on a plate or beam never needs it
+
         per_row = cols.shape[1]
         matrix = sp.csr_matrix(
             (weights.ravel(), cols.ravel(), np.arange(0, n * per_row + 1, per_row)),
