@@ -708,16 +708,17 @@ def _csr_residual2(indptr, indices, data, f, b):
 
 
 @njit(cache=True)
-def smoothed_solution_scores(ab_data, ab_smooth, alpha, beta, rhs0, probes_t, a_indptr, a_indices, a_data, b,
+def smoothed_solution_scores(ab_data, ab_smooth, alpha, beta, rhs0, want_trace, a_indptr, a_indices, a_data, b,
                              d_indptr, d_indices, d_data, f_out):
     """One α of the whole-crossing method: solve ``(AᵀA + α DᵀD + β I) f = rhs0`` and score it.
 
-    ``ab_data``, ``ab_smooth``: upper banded ``AᵀA`` (plus any fixed form) and ``DᵀD``;
-    ``probes_t`` (n, p): ``AᵀZ`` of the fixed ±1 probes (p = 0: no trace wanted). Writes ``f`` into
-    ``f_out`` and returns ``(info, |A f − b|², |D f|², trace)`` with ``trace`` Hutchinson's estimate
-    of ``trace(A N⁻¹ Aᵀ)`` (mean over probes of ``zᵀ A N⁻¹ Aᵀ z``); ``info`` non-zero when the
-    matrix is not positive definite (see :func:`banded_cholesky`). One compiled pass instead of a
-    dozen library calls, each of which cost more than its arithmetic at these sizes.
+    ``ab_data``, ``ab_smooth``: upper banded ``AᵀA`` (plus any fixed form) and ``DᵀD``. Writes ``f``
+    into ``f_out`` and returns ``(info, |A f − b|², |D f|², trace, rows)``: with ``want_trace``,
+    ``trace`` is the exact ``trace(A N⁻¹ Aᵀ)`` (:func:`banded_inverse_band`, :func:`csr_hat_trace`)
+    and ``rows`` the number of data rows that did not fit the band (0 and 0 without);
+    ``info`` non-zero when the matrix is not positive definite (see :func:`banded_cholesky`). One
+    compiled pass instead of a dozen library calls, each of which cost more than its arithmetic at
+    these sizes.
     """
     ab = ab_data + alpha * ab_smooth
     kd = ab.shape[0] - 1
@@ -726,29 +727,22 @@ def smoothed_solution_scores(ab_data, ab_smooth, alpha, beta, rhs0, probes_t, a_
         ab[kd, j] += beta
     info = banded_cholesky(ab)
     if info:
-        return info, 0.0, 0.0, 0.0
-    p = probes_t.shape[1]
-    rhs = np.empty((n, 1 + p))
+        return info, 0.0, 0.0, 0.0, 0
+    rhs = np.empty((n, 1))
     for j in range(n):
         rhs[j, 0] = rhs0[j]
-        for c in range(p):
-            rhs[j, 1 + c] = probes_t[j, c]
-    # zᵀ A N⁻¹ Aᵀ z = |U⁻ᵀ Aᵀz|² with N = UᵀU: the probes need the forward half of the solve only.
-    _banded_forward(ab, rhs)
-    trace = 0.0
-    if p:
-        for c in range(p):
-            acc = 0.0
-            for j in range(n):
-                acc += rhs[j, 1 + c] * rhs[j, 1 + c]
-            trace += acc
-        trace /= p
-    _banded_backward(ab, rhs, 1)
+    banded_cholesky_solve(ab, rhs)
     for j in range(n):
         f_out[j] = rhs[j, 0]
+    trace = 0.0
+    outside = 0
+    if want_trace:
+        zb = np.empty_like(ab)
+        banded_inverse_band(ab, zb)
+        trace, outside = csr_hat_trace(ab, zb, a_indptr, a_indices, a_data, np.zeros(n))
     r2 = _csr_residual2(a_indptr, a_indices, a_data, f_out, b)
     dev2 = _csr_residual2(d_indptr, d_indices, d_data, f_out, np.zeros(0))
-    return 0, r2, dev2, trace
+    return 0, r2, dev2, trace, outside
 
 
 @njit(cache=True)
@@ -803,6 +797,89 @@ def tikhonov_filter_sums(s2, beta, inv_sv, grid, res, sol, fsum):
         fsum[g] = t
 
 
+@njit(cache=True)
+def banded_inverse_band(cb, zb):
+    """The entries of ``Z = A⁻¹`` inside the band of ``A``, from its Cholesky factor ``U`` (``A = UᵀU``).
+
+    ``cb`` is :func:`banded_cholesky`'s output (upper band, ``cb[kd + i − j, j] = U[i, j]``);
+    ``zb`` (same shape) receives ``Z[i, j]`` for ``0 ≤ j − i ≤ kd`` in the same layout. In O(n·kd²):
+    ``U Z = U⁻ᵀ`` is lower triangular with diagonal ``1 / U[i, i]``, so row ``i`` of it above the
+    diagonal reads ``Σ_k U[i, k] Z[k, j] = δ_ij / U[i, i]`` (``i ≤ j``), i.e.
+
+        Z[i, j] = (δ_ij / U[i, i] − Σ_{i < k ≤ i + kd} U[i, k] Z[k, j]) / U[i, i],
+
+    and for ``i ≤ j ≤ i + kd`` every ``Z[k, j]`` on the right is within the band and belongs to a
+    later row (or, for ``j = i``, to row ``i``'s own off-diagonal entries, found first): the band of
+    ``Z`` follows from the last row upwards without any entry outside it.
+    """
+    kd = cb.shape[0] - 1
+    n = cb.shape[1]
+    for i in range(n - 1, -1, -1):
+        d = cb[kd, i]
+        kn = min(kd, n - 1 - i)
+        for j in range(i + 1, i + kn + 1):
+            acc = 0.0
+            for k in range(i + 1, i + kn + 1):  # Z[k, j] by symmetry from the upper band
+                z = zb[kd + k - j, j] if k <= j else zb[kd + j - k, k]
+                acc += cb[kd + i - k, k] * z
+            zb[kd + i - j, j] = -acc / d
+        acc = 0.0
+        for k in range(i + 1, i + kn + 1):
+            acc += cb[kd + i - k, k] * zb[kd + i - k, k]
+        zb[kd, i] = (1.0 / d - acc) / d
+
+
+@njit(cache=True)
+def csr_hat_trace(cb, zb, indptr, indices, data, work):
+    """``trace(M A⁻¹ Mᵀ) = Σ_r m_rᵀ Z m_r`` for a CSR matrix ``M`` (rows ``m_r``), ``A = UᵀU``.
+
+    ``cb``: ``U`` as :func:`banded_cholesky` leaves it; ``zb``: the band of ``Z = A⁻¹`` from
+    :func:`banded_inverse_band`. A row whose non-zeros all lie within ``kd`` columns of each other
+    needs only that band; any other row is done exactly by a forward solve ``Uᵀ y = m_r``
+    (``m_rᵀ Z m_r = |y|²``, from its first non-zero column on). ``work`` (n,) must be zeros and is
+    left so. Returns ``(trace, number of rows solved instead of read from the band)``.
+    """
+    kd = cb.shape[0] - 1
+    n = cb.shape[1]
+    trace = 0.0
+    outside = 0
+    for row in range(indptr.size - 1):
+        start, stop = indptr[row], indptr[row + 1]
+        if stop == start:
+            continue
+        lo = indices[start]
+        hi = lo
+        for p in range(start, stop):
+            lo = min(lo, indices[p])
+            hi = max(hi, indices[p])
+        if hi - lo <= kd:
+            acc = 0.0
+            for p in range(start, stop):
+                ip = indices[p]
+                acc += data[p] * data[p] * zb[kd, ip]
+                for q in range(p + 1, stop):
+                    iq = indices[q]
+                    z = zb[kd + ip - iq, iq] if ip <= iq else zb[kd + iq - ip, ip]
+                    acc += 2.0 * data[p] * data[q] * z
+            trace += acc
+            continue
+        outside += 1
+        for p in range(start, stop):
+            work[indices[p]] += data[p]
+        acc = 0.0
+        for j in range(lo, n):
+            temp = work[j]
+            for i in range(max(lo, j - kd), j):
+                temp -= cb[kd + i - j, j] * work[i]
+            temp /= cb[kd, j]
+            work[j] = temp
+            acc += temp * temp
+        for j in range(lo, n):
+            work[j] = 0.0
+        trace += acc
+    return trace, outside
+
+
 def warm_up() -> None:
     """Compile (and cache on disk) every kernel by running it on a one-mode, one-contact problem
     (and the field kernels of :mod:`core.hermite` and :mod:`core.contact` on a one-element grid).
@@ -836,8 +913,10 @@ def warm_up() -> None:
     # CSR index arrays as scipy builds them at these sizes (int32): two data rows, no smoothness rows
     a_indptr, a_indices = np.array([0, 1, 2], dtype=np.int32), np.array([0, 1], dtype=np.int32)
     d_indptr, d_indices = np.zeros(1, dtype=np.int32), np.zeros(0, dtype=np.int32)
-    smoothed_solution_scores(band, np.zeros_like(band), 1.0, 0.0, np.ones(3), np.ones((3, 1)), a_indptr, a_indices,
+    smoothed_solution_scores(band, np.zeros_like(band), 1.0, 0.0, np.ones(3), True, a_indptr, a_indices,
                              np.ones(2), np.ones(2), d_indptr, d_indices, np.zeros(0), np.empty(3))
+    banded_inverse_band(band, np.empty_like(band))
+    csr_hat_trace(band, np.zeros_like(band), a_indptr, a_indices, np.ones(2), np.zeros(3))
     cubic_cells(np.ones((4, 2)), np.ones((3, 2)), 0, 1.0, 0.0, 2.0, np.array([0.5]), np.empty(1), np.empty(1))
     tikhonov_filter_sums(np.ones(2), np.ones(2), np.ones(2), np.ones(2), np.empty(2), np.empty(2), np.empty(2))
     # the field kernels of the plate (mode shapes, influence fields and tyre patches along wheel lines)

@@ -12,7 +12,7 @@ row is divided by its channel's estimated noise level.
 """
 from __future__ import annotations
 
-import functools
+import logging
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,6 +25,8 @@ from .problem import Problem
 from .registry import Solution, Strategy, register
 
 __all__ = ["NOISE_FLOOR", "PRIOR_SCALE", "WholeCrossing", "local_noise_std", "noise_std"]
+
+logger = logging.getLogger(__name__)
 
 
 @register
@@ -137,10 +139,12 @@ class _Normal:
 
     Unknowns are numbered time-major, so ``AᵀA`` (one block per step) and ``DᵀD`` (neighbours
     two steps apart) are banded with a bandwidth of about twice the number of axles: a banded
-    Cholesky factorisation costs O(n) per α.
+    Cholesky factorisation costs O(n) per α, and so does the exact GCV trace: every data row holds
+    the axles of one step, whose unknowns ``AᵀA`` itself couples, so each row's
+    ``aᵣᵀ N⁻¹ aᵣ`` needs only the entries of ``N⁻¹`` inside the band.
     """
 
-    def __init__(self, sys_: _Crossing, probes: np.ndarray | None, shared: tuple = ()):
+    def __init__(self, sys_: _Crossing, shared: tuple = ()):
         self.sys = sys_
         n = sys_.A.n_cols
         data = list(sys_.pairs) + list(shared)  # the group-sharing prior is α-independent: with AᵀA
@@ -149,8 +153,11 @@ class _Normal:
         self._ab_data = _banded(data, self.band, n)
         self._ab_smooth = _banded(list(sys_.smooth), self.band, n)
         self.Atb = sys_.A.transpose_times(sys_.b)
-        self.AtZ = None if probes is None else sys_.A.transpose_times(probes)
         self.n = n
+        self.rows_outside_band = _rows_outside_band(sys_.A, self.band)
+        if self.rows_outside_band:  # not built by _crossing_system: each such row costs a banded solve
+            logger.warning("%d data rows span more than the normal matrix's band (%d): their terms of the GCV "
+                           "trace are solved for one by one", self.rows_outside_band, self.band)
         self.solved: dict = {}  # (α, β) → f of the scores computed
 
     def _factor(self, alpha: float, beta: float) -> np.ndarray:
@@ -172,18 +179,27 @@ class _Normal:
         return rhs[:, 0]
 
     def scores(self, alpha: float, beta: float, want_trace: bool = False):
-        """``|A f − b|²``, ``|D f|²`` and (on request) the trace estimate of :meth:`solve`'s ``f``,
-        in one compiled pass (:func:`core._kernels.smoothed_solution_scores`)."""
+        """``|A f − b|²``, ``|D f|²`` and (on request) the exact ``trace(A N⁻¹ Aᵀ)`` of :meth:`solve`'s
+        ``f``, in one compiled pass (:func:`core._kernels.smoothed_solution_scores`)."""
         A, D = self.sys.A, self.sys.D
-        probes = self.AtZ if (want_trace and self.AtZ is not None) else np.zeros((self.n, 0))
         f = np.empty(self.n)
-        info, r2, d2, trace = _kernels.smoothed_solution_scores(
+        info, r2, d2, trace, _ = _kernels.smoothed_solution_scores(
             self._ab_data, self._ab_smooth, float(alpha), float(beta), self.Atb + beta * self.sys.prior,
-            np.ascontiguousarray(probes), A.indptr, A.indices, A.data, self.sys.b, D.indptr, D.indices, D.data, f)
+            bool(want_trace), A.indptr, A.indices, A.data, self.sys.b, D.indptr, D.indices, D.data, f)
         if info:
             raise LinAlgError(f"{info}-th leading minor not positive definite")
-        self.solved[float(alpha), float(beta)] = f  # the same numbers solve() would give (column 0's arithmetic)
-        return r2, d2, (trace if probes.shape[1] else None)
+        self.solved[float(alpha), float(beta)] = f  # the same numbers solve() gives
+        return r2, d2, (trace if want_trace else None)
+
+
+def _rows_outside_band(rows: _Rows, band: int) -> int:
+    """How many rows have non-zeros more than ``band`` columns apart."""
+    counts = np.diff(rows.indptr)
+    if not np.any(counts):
+        return 0
+    starts = rows.indptr[:-1][counts > 0]
+    spread = np.maximum.reduceat(rows.indices, starts) - np.minimum.reduceat(rows.indices, starts)
+    return int(np.count_nonzero(spread > band))
 
 
 def noise_std(records: np.ndarray) -> np.ndarray:
@@ -303,16 +319,7 @@ def _downhill(score, n: int, start: int) -> int:
             return i
 
 
-@functools.lru_cache(maxsize=4)
-def _probes(m: int, n: int) -> np.ndarray:
-    """The fixed ±1 probe vectors of the trace estimate, (m, n): the same for every problem of m rows
-    (drawn from one seeded generator, so kept rather than drawn again). Read-only."""
-    probes = np.random.default_rng(12345).choice([-1.0, 1.0], size=(m, n))
-    probes.flags.writeable = False
-    return probes
-
-
-def _crossing(problem: Problem, weights: np.ndarray, reg, probes_n: int = 6):
+def _crossing(problem: Problem, weights: np.ndarray, reg):
     """Whole-crossing solution in units of the reference load; returns (F, α)."""
     sigma = np.maximum(local_noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0)[None, :])
     # Rows weighted by each channel's noise: the residual of the true loads is then ≈ unit white noise.
@@ -321,8 +328,7 @@ def _crossing(problem: Problem, weights: np.ndarray, reg, probes_n: int = 6):
     beta = PRIOR_SCALE / _force_spread(problem, weights) ** 2  # Gaussian prior N(W, spread²) on every load
     m = sys_.A.indptr.size - 1  # data rows
     use_gcv = reg in ("auto", "gcv")
-    probes = _probes(m, probes_n) if use_gcv else None
-    normal = _Normal(sys_, probes, _group_sharing(sys_.index, problem.group_pairs, weights))
+    normal = _Normal(sys_, _group_sharing(sys_.index, problem.group_pairs, weights))
     if isinstance(reg, (int, float)):
         alpha = float(reg)
     else:
