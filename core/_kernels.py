@@ -910,9 +910,9 @@ def warm_up() -> None:
     band = np.array([[0.0, 0.5, 0.5], [2.0, 2.0, 2.0]])  # upper band of a positive definite matrix
     banded_cholesky(band)
     banded_cholesky_solve(band, np.ones((3, 2)))
-    # CSR index arrays as scipy builds them at these sizes (int32): two data rows, no smoothness rows
-    a_indptr, a_indices = np.array([0, 1, 2], dtype=np.int32), np.array([0, 1], dtype=np.int32)
-    d_indptr, d_indices = np.zeros(1, dtype=np.int32), np.zeros(0, dtype=np.int32)
+    # CSR index arrays as the whole-crossing method builds them (int64): two data rows, no smoothness rows
+    a_indptr, a_indices = np.array([0, 1, 2], dtype=np.int64), np.array([0, 1], dtype=np.int64)
+    d_indptr, d_indices = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     smoothed_solution_scores(band, np.zeros_like(band), 1.0, 0.0, np.ones(3), True, a_indptr, a_indices,
                              np.ones(2), np.ones(2), d_indptr, d_indices, np.zeros(0), np.empty(3))
     banded_inverse_band(band, np.empty_like(band))
