@@ -737,9 +737,9 @@ def smoothed_solution_scores(ab_data, ab_smooth, alpha, beta, rhs0, want_trace, 
     trace = 0.0
     outside = 0
     if want_trace:
-        zb = np.empty_like(ab)
-        banded_inverse_band(ab, zb)
-        trace, outside = csr_hat_trace(ab, zb, a_indptr, a_indices, a_data, np.zeros(n))
+        zr = np.empty((n, kd + 1))
+        banded_inverse_band(ab, zr)
+        trace, outside = csr_hat_trace(ab, zr, a_indptr, a_indices, a_data, np.zeros(n))
     r2 = _csr_residual2(a_indptr, a_indices, a_data, f_out, b)
     dev2 = _csr_residual2(d_indptr, d_indices, d_data, f_out, np.zeros(0))
     return 0, r2, dev2, trace, outside
@@ -798,43 +798,51 @@ def tikhonov_filter_sums(s2, beta, inv_sv, grid, res, sol, fsum):
 
 
 @njit(cache=True)
-def banded_inverse_band(cb, zb):
+def banded_inverse_band(cb, zr):
     """The entries of ``Z = A⁻¹`` inside the band of ``A``, from its Cholesky factor ``U`` (``A = UᵀU``).
 
     ``cb`` is :func:`banded_cholesky`'s output (upper band, ``cb[kd + i − j, j] = U[i, j]``);
-    ``zb`` (same shape) receives ``Z[i, j]`` for ``0 ≤ j − i ≤ kd`` in the same layout. In O(n·kd²):
-    ``U Z = U⁻ᵀ`` is lower triangular with diagonal ``1 / U[i, i]``, so row ``i`` of it above the
-    diagonal reads ``Σ_k U[i, k] Z[k, j] = δ_ij / U[i, i]`` (``i ≤ j``), i.e.
+    ``zr`` (n, kd + 1) receives ``Z[i, i + c]`` in ``zr[i, c]``, row by row (``c ≤ n − 1 − i``; the
+    rest of the last rows is not written). In O(n·kd²): ``U Z = U⁻ᵀ`` is lower triangular with
+    diagonal ``1 / U[i, i]``, so row ``i`` of it on and above the diagonal reads
+    ``Σ_k U[i, k] Z[k, j] = δ_ij / U[i, i]`` (``i ≤ j``), i.e. with ``v_k = U[i, k] / U[i, i]``
 
-        Z[i, j] = (δ_ij / U[i, i] − Σ_{i < k ≤ i + kd} U[i, k] Z[k, j]) / U[i, i],
+        Z[i, j] = δ_ij / U[i, i]² − Σ_{i < k ≤ i + kd} v_k Z[k, j],
 
     and for ``i ≤ j ≤ i + kd`` every ``Z[k, j]`` on the right is within the band and belongs to a
-    later row (or, for ``j = i``, to row ``i``'s own off-diagonal entries, found first): the band of
-    ``Z`` follows from the last row upwards without any entry outside it.
+    later row (or, for ``j = i``, to row ``i``'s own entries right of the diagonal, found first):
+    the band of ``Z`` follows from the last row upwards without any entry outside it.
     """
     kd = cb.shape[0] - 1
     n = cb.shape[1]
+    v = np.empty(kd + 1)
     for i in range(n - 1, -1, -1):
-        d = cb[kd, i]
         kn = min(kd, n - 1 - i)
-        for j in range(i + 1, i + kn + 1):
+        rec = 1.0 / cb[kd, i]  # not in the chain from row to row: overlaps with the previous row's sums
+        for e in range(1, kn + 1):
+            v[e] = cb[kd - e, i + e] * rec
+        # Each sum ends with its most recently computed term (the previous row's diagonal, then this
+        # row's first entry right of it): the recurrence is latency-bound, ~1.4x faster in this order.
+        for c in range(kn, 0, -1):  # Z[i, i + c]
+            j = i + c
             acc = 0.0
-            for k in range(i + 1, i + kn + 1):  # Z[k, j] by symmetry from the upper band
-                z = zb[kd + k - j, j] if k <= j else zb[kd + j - k, k]
-                acc += cb[kd + i - k, k] * z
-            zb[kd + i - j, j] = -acc / d
+            for e in range(kn, c, -1):  # k = i + e > j: Z[k, j] = Z[j, k]
+                acc += v[e] * zr[j, e - c]
+            for e in range(c, 0, -1):  # k ≤ j
+                acc += v[e] * zr[i + e, c - e]
+            zr[i, c] = -acc
         acc = 0.0
-        for k in range(i + 1, i + kn + 1):
-            acc += cb[kd + i - k, k] * zb[kd + i - k, k]
-        zb[kd, i] = (1.0 / d - acc) / d
+        for e in range(kn, 0, -1):
+            acc += v[e] * zr[i, e]
+        zr[i, 0] = rec * rec - acc
 
 
 @njit(cache=True)
-def csr_hat_trace(cb, zb, indptr, indices, data, work):
+def csr_hat_trace(cb, zr, indptr, indices, data, work):
     """``trace(M A⁻¹ Mᵀ) = Σ_r m_rᵀ Z m_r`` for a CSR matrix ``M`` (rows ``m_r``), ``A = UᵀU``.
 
-    ``cb``: ``U`` as :func:`banded_cholesky` leaves it; ``zb``: the band of ``Z = A⁻¹`` from
-    :func:`banded_inverse_band`. A row whose non-zeros all lie within ``kd`` columns of each other
+    ``cb``: ``U`` as :func:`banded_cholesky` leaves it; ``zr``: the band of ``Z = A⁻¹`` row by row,
+    from :func:`banded_inverse_band`. A row whose non-zeros all lie within ``kd`` columns of each other
     needs only that band; any other row is done exactly by a forward solve ``Uᵀ y = m_r``
     (``m_rᵀ Z m_r = |y|²``, from its first non-zero column on). ``work`` (n,) must be zeros and is
     left so. Returns ``(trace, number of rows solved instead of read from the band)``.
@@ -856,10 +864,10 @@ def csr_hat_trace(cb, zb, indptr, indices, data, work):
             acc = 0.0
             for p in range(start, stop):
                 ip = indices[p]
-                acc += data[p] * data[p] * zb[kd, ip]
+                acc += data[p] * data[p] * zr[ip, 0]
                 for q in range(p + 1, stop):
                     iq = indices[q]
-                    z = zb[kd + ip - iq, iq] if ip <= iq else zb[kd + iq - ip, ip]
+                    z = zr[ip, iq - ip] if ip <= iq else zr[iq, ip - iq]
                     acc += 2.0 * data[p] * data[q] * z
             trace += acc
             continue
@@ -915,8 +923,8 @@ def warm_up() -> None:
     d_indptr, d_indices = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
     smoothed_solution_scores(band, np.zeros_like(band), 1.0, 0.0, np.ones(3), True, a_indptr, a_indices,
                              np.ones(2), np.ones(2), d_indptr, d_indices, np.zeros(0), np.empty(3))
-    banded_inverse_band(band, np.empty_like(band))
-    csr_hat_trace(band, np.zeros_like(band), a_indptr, a_indices, np.ones(2), np.zeros(3))
+    banded_inverse_band(band, np.empty((3, 2)))
+    csr_hat_trace(band, np.zeros((3, 2)), a_indptr, a_indices, np.ones(2), np.zeros(3))
     cubic_cells(np.ones((4, 2)), np.ones((3, 2)), 0, 1.0, 0.0, 2.0, np.array([0.5]), np.empty(1), np.empty(1))
     tikhonov_filter_sums(np.ones(2), np.ones(2), np.ones(2), np.ones(2), np.empty(2), np.empty(2), np.empty(2))
     # the field kernels of the plate (mode shapes, influence fields and tyre patches along wheel lines)

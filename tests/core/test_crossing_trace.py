@@ -44,6 +44,7 @@ def _random_band(rng, n: int, kd: int) -> np.ndarray:
 
 
 def _band_of(Z: np.ndarray, kd: int) -> np.ndarray:
+    """Upper band of a dense matrix in LAPACK's layout."""
     n = Z.shape[0]
     out = np.zeros((kd + 1, n))
     for d in range(kd + 1):
@@ -51,28 +52,32 @@ def _band_of(Z: np.ndarray, kd: int) -> np.ndarray:
     return out
 
 
+def _rows_of(Z: np.ndarray, kd: int) -> np.ndarray:
+    """``out[i, c] = Z[i, i + c]`` (NaN beyond the last column): :func:`banded_inverse_band`'s layout."""
+    n = Z.shape[0]
+    out = np.full((n, kd + 1), np.nan)
+    for c in range(kd + 1):
+        out[:n - c, c] = np.diagonal(Z, c)
+    return out
+
+
 def _inverse_band(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cb = ab.copy()
     assert _kernels.banded_cholesky(cb) == 0
-    zb = np.full_like(cb, np.nan)  # every entry must be written
-    _kernels.banded_inverse_band(cb, zb)
-    return cb, zb
-
-
-def _valid(kd: int, n: int) -> np.ndarray:
-    """Which entries of an upper band layout are inside the matrix (the top-left corner is not)."""
-    return np.arange(n)[None, :] >= (kd - np.arange(kd + 1))[:, None]
+    zr = np.full((ab.shape[1], ab.shape[0]), np.nan)  # every entry inside the matrix must be written
+    _kernels.banded_inverse_band(cb, zr)
+    return cb, zr
 
 
 @pytest.mark.parametrize("n, kd", [(1, 0), (9, 0), (2, 1), (40, 1), (40, 2), (60, 3), (80, 7), (30, 11), (12, 11)])  # the last: a full matrix
 def test_band_of_the_inverse_matches_the_dense_inverse(n, kd):
     rng = np.random.default_rng(100 * n + kd)
     ab = _random_band(rng, n, kd)
-    _, zb = _inverse_band(ab)
-    expected = _band_of(np.linalg.inv(_dense(ab)), kd)
-    inside = _valid(kd, n)
-    assert np.all(np.isfinite(zb[inside]))
-    assert np.max(np.abs(zb - expected)[inside]) <= 1e-12 * np.max(np.abs(expected))
+    _, zr = _inverse_band(ab)
+    expected = _rows_of(np.linalg.inv(_dense(ab)), kd)
+    inside = np.isfinite(expected)
+    assert np.all(np.isfinite(zr[inside]))
+    assert np.max(np.abs(zr - expected)[inside]) <= 1e-12 * np.max(np.abs(expected[inside]))
 
 
 def test_band_of_the_inverse_of_an_ill_conditioned_matrix():
@@ -80,10 +85,10 @@ def test_band_of_the_inverse_of_an_ill_conditioned_matrix():
     n = 200
     D = np.diff(np.eye(n), n=2, axis=0)
     N = D.T @ D + 1e-4 * np.eye(n)
-    _, zb = _inverse_band(_band_of(N, 2))
-    expected = _band_of(np.linalg.inv(N), 2)
-    inside = _valid(2, n)
-    rel = np.abs(zb - expected)[inside] / np.max(np.abs(expected))
+    _, zr = _inverse_band(_band_of(N, 2))
+    expected = _rows_of(np.linalg.inv(N), 2)
+    inside = np.isfinite(expected)
+    rel = np.abs(zr - expected)[inside] / np.max(np.abs(expected[inside]))
     assert np.max(rel) <= 1e-10, np.max(rel)
 
 
@@ -91,7 +96,7 @@ def test_trace_of_rows_within_and_beyond_the_band():
     rng = np.random.default_rng(5)
     n, kd = 50, 3
     ab = _random_band(rng, n, kd)
-    cb, zb = _inverse_band(ab)
+    cb, zr = _inverse_band(ab)
     rows = [[0, 1, 3], [10], [20, 23], [7, 30], [0, 49], [48, 49], [12, 13, 14, 15]]  # 2 rows span > kd
     indptr = np.concatenate([[0], np.cumsum([len(r) for r in rows])])
     indices = np.concatenate(rows)
@@ -100,7 +105,7 @@ def test_trace_of_rows_within_and_beyond_the_band():
     M[np.repeat(np.arange(len(rows)), np.diff(indptr)), indices] = data
     expected = np.trace(M @ np.linalg.solve(_dense(ab), M.T))
     work = np.zeros(n)
-    trace, outside = _kernels.csr_hat_trace(cb, zb, indptr, indices, data, work)
+    trace, outside = _kernels.csr_hat_trace(cb, zr, indptr, indices, data, work)
     assert outside == 2
     assert trace == pytest.approx(expected, rel=1e-12)
     assert not np.any(work)  # left as zeros for the next call
