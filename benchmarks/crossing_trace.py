@@ -16,6 +16,10 @@ Cases, all identified with ``"method": "crossing"`` and α by GCV (``"regulariza
   detectors, three accelerometers, calibrated with one crawl run): baseline, 5 % noise, the two
   vehicles in one lane and the documented 3-axle truck, seeds 6–10.
 
+Where the tree has the exact trace, also the error the former estimate (Hutchinson's, six fixed ±1
+probes from ``default_rng(12345)``, recomputed here with scipy's banded solver) makes at every α the
+search scored, on a few of those cases.
+
 Speed: the median CPU time (``time.process_time``) of one ``_Normal.scores`` call (each α the
 baseline's search scored, repeated) and of the baseline's whole identification (simulation outside).
 """
@@ -141,8 +145,59 @@ def _speed() -> dict:
             "identification_cpu_s_median": whole, "n_unknowns": int(calls[0][0].n), "band": int(calls[0][0].band)}
 
 
+def _estimate_error() -> list[dict]:
+    """The former six-probe trace estimate against the exact trace, at every α scored, on a few cases."""
+    import numpy as np
+    import scipy.linalg
+
+    from core import _kernels
+    from core.case import run_case
+    from core.identification import crossing
+
+    if not hasattr(_kernels, "banded_inverse_band"):
+        return []
+    Case = _case_class()
+    picked = {"baseline, deflection", "noise-10, deflection", "two-vehicles-two-lanes, strain",
+              "3-axle truck, S1 S2 S4 S5, deflection"}
+    rows = []
+    original = crossing._Normal.scores
+    for label, setting, seeds, case in _cases():
+        if label not in picked:
+            continue
+        c = copy.deepcopy(case)
+        c["road"]["seed"] = c["identification"]["noise"]["seed"] = seeds[0]
+        calls = []
+
+        def recording(self, alpha, beta, want_trace=False):
+            out = original(self, alpha, beta, want_trace)
+            calls.append((self, alpha, beta, out[2]))
+            return out
+
+        crossing._Normal.scores = recording
+        try:
+            result = run_case(Case.model_validate(c).to_core()).to_dict()
+        finally:
+            crossing._Normal.scores = original
+        normals = list(dict.fromkeys(e[0] for e in calls))  # one per influence model tried: static, then modal
+        normal = normals[-1] if result["identification"]["influence_used"] == "modal" else normals[0]
+        m = normal.sys.A.indptr.size - 1
+        probes = np.random.default_rng(12345).choice([-1.0, 1.0], size=(m, 6))
+        Atz = normal.sys.A.transpose_times(probes)
+        points = []
+        for nm, alpha, beta, exact in calls:
+            if nm is not normal:
+                continue
+            ab = normal._ab_data + alpha * normal._ab_smooth
+            ab[-1] += beta
+            x = scipy.linalg.cho_solve_banded((scipy.linalg.cholesky_banded(ab), False), Atz)
+            points.append({"alpha": alpha, "exact": exact, "estimate": float(np.mean(np.sum(Atz * x, axis=0)))})
+        rows.append({"case": label, "setting": setting, "seed": seeds[0], "m": m,
+                     "alpha": float(result["identification"]["regularization"]), "points": points})
+    return rows
+
+
 def measure() -> dict:
-    return {"speed": _speed(), "accuracy": _accuracy()}
+    return {"speed": _speed(), "accuracy": _accuracy(), "estimate_error": _estimate_error()}
 
 
 def _run_tree(root: Path) -> dict:
@@ -181,6 +236,15 @@ def report(now: dict, before: dict | None) -> str:
         else:
             lines.append(f"| {r['case']} | {r['setting']} | {seeds} | – | {statistics.median(r['alpha']):.3g} | – | – "
                          f"| {err} |")
+    if now.get("estimate_error"):
+        lines += ["", "Former six-probe estimate against the exact trace (relative error of the estimate, %):", "",
+                  "| Case | Setting | seed | m | α chosen | at α chosen | at the α scored within 100× of it |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in now["estimate_error"]:
+            rel = {p["alpha"]: 100.0 * (p["estimate"] - p["exact"]) / p["exact"] for p in r["points"]}
+            fine = [v for a, v in rel.items() if 1e-2 * r["alpha"] <= a <= 1e2 * r["alpha"]]
+            lines.append(f"| {r['case']} | {r['setting']} | {r['seed']} | {r['m']} | {r['alpha']:.3g} | "
+                         f"{rel[r['alpha']]:+.1f} | {min(fine):+.1f} to {max(fine):+.1f} |")
     return "\n".join(lines)
 
 

@@ -267,7 +267,8 @@ def _force_spread(problem: Problem, weights: np.ndarray) -> float:
 #: The prior's standard deviation is ten times the loads' measured spread (weight 1/100): weak
 #: enough not to bias the loads wherever the data or the smoothness carry information, it only
 #: decides the loads where neither does (an axle right at a support). Measured on the paper's case
-#: at 10 % noise (5 road seeds): mean error 2.5 % with weight 1, 1.4 % with 0.1, 1.3 % with 0.01.
+#: at 10 % noise (5 road seeds): mean error 2.5 % with weight 1, 1.4 % with 0.1, 1.3 % with 0.01
+#: (measured when GCV used a six-probe estimate of its trace).
 PRIOR_SCALE = 0.01
 #: Smallest noise level assumed, relative to each record's standard deviation. Clean records still
 #: carry model error (a sensor-estimated inertia term, a discretisation); without a floor GCV
@@ -280,7 +281,8 @@ NOISE_FLOOR = 1e-2
 #: tridem close; their individual loads are otherwise barely observable, their influence histories
 #: being nearly the same). Chosen on population seed 7 (20 trucks) and the 3-axle truck on road seeds
 #: 1–3: mean time-varying error 43.6 % without the prior, 13.0 % with 0.3, 13.3 % with 0.1; the
-#: truck's tandem 4.3 / 3.2 % without, 3.4 / 2.6 % with 0.3 (realistic setting, after calibration).
+#: truck's tandem 4.3 / 3.2 % without, 3.4 / 2.6 % with 0.3 (realistic setting, after calibration; measured
+#: when GCV used a six-probe estimate of its trace).
 GROUP_SHARING_STD = 0.3
 
 
