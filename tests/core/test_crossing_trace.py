@@ -155,6 +155,12 @@ def test_gcv_trace_is_the_dense_trace_on_crossing_problems(slab, monkeypatch, na
         assert len(mine) >= 13  # the coarse scan and the fine walk
         assert normal.rows_outside_band == 0  # every data row fits the band: no row solved apart
         rows = normal.sys.A
+        index = normal.sys.index
+        step_of = np.empty(normal.n, dtype=int)
+        step_of[index[index >= 0]] = np.nonzero(index >= 0)[0]
+        starts = rows.indptr[:-1]
+        first = np.repeat(step_of[rows.indices[starts]], np.diff(rows.indptr))
+        assert np.array_equal(step_of[rows.indices], first)  # each row: the unknowns of one time step
         A = np.zeros((rows.indptr.size - 1, normal.n))
         A[np.repeat(np.arange(A.shape[0]), np.diff(rows.indptr)), rows.indices] = rows.data
         if name == "3-axle truck":
