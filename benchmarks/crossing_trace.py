@@ -21,7 +21,8 @@ probes from ``default_rng(12345)``, recomputed here with scipy's banded solver) 
 search scored, on a few of those cases.
 
 Speed: the median CPU time (``time.process_time``) of one ``_Normal.scores`` call (each α the
-baseline's search scored, repeated) and of the baseline's whole identification (simulation outside).
+baseline's search scored, repeated) and of the baseline's whole identification (simulation outside),
+in ``--rounds`` fresh interpreters per tree, the trees interleaved; the median over rounds.
 """
 from __future__ import annotations
 
@@ -197,14 +198,30 @@ def _estimate_error() -> list[dict]:
 
 
 def measure() -> dict:
-    return {"speed": _speed(), "accuracy": _accuracy(), "estimate_error": _estimate_error()}
+    return {"accuracy": _accuracy(), "estimate_error": _estimate_error()}
 
 
-def _run_tree(root: Path) -> dict:
+def _run_tree(root: Path, what: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(root))
-    out = subprocess.run([sys.executable, str(HERE), "--measure-only"], cwd=root, env=env, check=True,
-                         stdout=subprocess.PIPE)
+    out = subprocess.run([sys.executable, str(HERE), what], cwd=root, env=env, check=True, stdout=subprocess.PIPE)
     return json.loads(out.stdout)
+
+
+def _speeds(trees: dict, rounds: int) -> dict:
+    """:func:`_speed` in a fresh interpreter per tree and round, the trees interleaved (both see the
+    same load); per tree the median over rounds of each figure, and every round."""
+    runs = {label: [] for label in trees}
+    for _ in range(rounds):
+        for label, root in trees.items():
+            runs[label].append(_run_tree(root, "--speed-only"))
+    out = {}
+    for label, rows in runs.items():
+        med = dict(rows[0])
+        for key in ("scores_cpu_s_median", "identification_cpu_s_median"):
+            med[key] = statistics.median(r[key] for r in rows)
+        med["rounds"] = rows
+        out[label] = med
+    return out
 
 
 def _mean(rows):
@@ -214,7 +231,8 @@ def _mean(rows):
 def report(now: dict, before: dict | None) -> str:
     lines = []
     sp = now["speed"]
-    head = f"baseline: {sp['n_unknowns']} unknowns, band {sp['band']}, {sp['scores_calls']} α scored"
+    head = (f"baseline: {sp['n_unknowns']} unknowns, band {sp['band']}, {sp['scores_calls']} α scored; CPU time, "
+            f"median of {len(sp['rounds'])} interleaved rounds (before → now)")
     lines.append(head)
     for key, unit, scale in (("scores_cpu_s_median", "µs", 1e6), ("identification_cpu_s_median", "ms", 1e3)):
         b = f"{before['speed'][key] * scale:.1f} {unit} → " if before else ""
@@ -252,10 +270,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", help="git revision to compare with")
     parser.add_argument("--json", help="write the raw figures here")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved speed runs per tree (default 5)")
     parser.add_argument("--measure-only", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--speed-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.measure_only:  # in a child interpreter, on the tree PYTHONPATH names
-        print(json.dumps(measure()))
+    if args.measure_only or args.speed_only:  # in a child interpreter, on the tree PYTHONPATH names
+        print(json.dumps(measure() if args.measure_only else _speed()))
         return
     with tempfile.TemporaryDirectory() as tmp:
         before = None
@@ -265,8 +285,12 @@ def main() -> None:
             tree = Path(tmp) / "before"
             tree.mkdir()
             subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
-            before = _run_tree(tree)
-        now = _run_tree(ROOT)
+            before = _run_tree(tree, "--measure-only")
+        now = _run_tree(ROOT, "--measure-only")
+        speeds = _speeds({"now": ROOT, **({"before": tree} if args.before else {})}, args.rounds)
+        now["speed"] = speeds["now"]
+        if before is not None:
+            before["speed"] = speeds["before"]
     if args.json:
         Path(args.json).write_text(json.dumps({"before_revision": args.before, "before": before, "now": now},
                                               indent=1) + "\n")
