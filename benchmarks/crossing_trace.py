@@ -11,7 +11,7 @@ Cases, all identified with ``"method": "crossing"`` and α by GCV (``"regulariza
 
 * **idealised** (records made by the identifying model, exact axle paths, inertia from the
   simulation): every preset of :mod:`core.presets`, deflection and strain, road/noise seeds 1–5
-  (the "best" columns of ``docs/accuracy.md``'s Table 2), and the baseline at 2 % noise;
+  (the "best" columns of ``docs/accuracy.md``'s Table 2), and the baseline at 2 % noise (both responses);
 * **realistic** (``benchmarks/field_accuracy.py``'s setting: a perturbed, coarser model, axle
   detectors, three accelerometers, calibrated with one crawl run): baseline, 5 % noise, the two
   vehicles in one lane and the documented 3-axle truck, seeds 6–10.
