@@ -345,13 +345,24 @@ def _crossing(problem: Problem, weights: np.ndarray, reg):
             return np.array(scores), np.array(res2), np.array(dev2)
 
         if use_gcv:
-            # GCV is smooth in log α: a coarse scan by factors of 100, then quarter decades around its
-            # minimum, walked downhill from the coarse minimum (the fine grid's minimum wherever GCV
-            # has one valley there, as on every preset, in a third of the evaluations).
+            seen: dict[float, float] = {}
+
+            def gcv(a: float) -> float:
+                if a not in seen:  # the fine walk starts where the coarse one ended
+                    seen[a] = float(evaluate([a])[0][0])
+                return seen[a]
+
+            # GCV is smooth in log α: factors of 100 from 1e-8 to 1e16, then quarter decades around
+            # the best of those, each walked downhill from its middle (α = 1e4, then the coarse
+            # best): the grid's minimum wherever GCV has one valley, in about 8 evaluations instead
+            # of 30. Where it has two, the walk keeps the one around the middle, which is where the
+            # full scan found the minimum on every case measured: a second valley, when there is
+            # one, is at the grid's small end (α ≤ 1e-2, almost no smoothing: GCV's known
+            # undersmoothing minimum), never the lower one (docs/method.md).
             coarse = np.logspace(-8, 16, 13)
-            best = coarse[int(np.argmin(evaluate(coarse)[0]))]
+            best = float(coarse[_downhill(lambda i: gcv(float(coarse[i])), coarse.size, coarse.size // 2)])
             fine = best * np.logspace(-2, 2, 17)
-            alpha = float(fine[_downhill(lambda i: float(evaluate(fine[i:i + 1])[0][0]), fine.size, fine.size // 2)])
+            alpha = float(fine[_downhill(lambda i: gcv(float(fine[i])), fine.size, fine.size // 2)])
         else:
             grid = np.logspace(-8, 16, 49)
             _, res2, dev2 = evaluate(grid)

@@ -151,8 +151,11 @@ def test_gcv_trace_is_the_dense_trace_on_crossing_problems(slab, monkeypatch, na
     normals = list(dict.fromkeys(e[0] for e in scored))  # one per influence model the records chose between
     checked = 0
     for normal in normals:
+        searched = [e for e in scored if e[0] is normal]
+        assert len(searched) >= 5  # the coarse walk (its start and both neighbours) and the fine walk (two more)
+        for alpha in np.logspace(-8, 16, 13):  # and the whole coarse grid, which the walks do not all score
+            normal.scores(alpha, searched[0][2], want_trace=True)
         mine = [e for e in scored if e[0] is normal]
-        assert len(mine) >= 13  # the coarse scan and the fine walk
         assert normal.rows_outside_band == 0  # every data row fits the band: no row solved apart
         rows = normal.sys.A
         index = normal.sys.index

@@ -2,9 +2,11 @@
 
 * the per-step method's GCV/L-curve sums (:func:`core._kernels.tikhonov_filter_sums`) against the
   filter-factor formulas written out in numpy;
-* the whole-crossing method's fine GCV search, which walks downhill from the coarse minimum instead
-  of scoring all 17 fine grid points: the same α as the full fine scan on records of several noise
-  levels, road seeds and responses (a 24 × 16 slab, identified with the simulating model).
+* the whole-crossing method's GCV search, which walks downhill on the coarse grid (from its middle)
+  and then on the fine grid (from the coarse best) instead of scoring all 13 + 17 grid points: the
+  same α as the full scans on records of several noise levels, road seeds and responses (a 24 × 16
+  slab, identified with the simulating model; ``benchmarks/crossing_gcv_valleys.py`` checks the
+  coarse walk on every preset and on field-realistic cases).
 """
 from dataclasses import replace
 
@@ -60,10 +62,10 @@ def slab():
                      poisson_ratio=0.15, damping_ratio=0.02, n_modes=12, nx=24, ny=16).build()
 
 
-def test_fine_search_finds_the_fine_grids_minimum(slab, monkeypatch):
+def test_walks_find_the_full_scans_minimum(slab, monkeypatch):
     full = []
 
-    def whole_grid(score, n, start):  # the search it replaced: every fine point, argmin
+    def whole_grid(score, n, start):  # the search it replaced: every grid point, argmin
         values = [score(i) for i in range(n)]
         full.append(int(np.argmin(values)))
         return full[-1]
