@@ -42,6 +42,15 @@ class ModelFile(BaseModel):
                                               "retention counts from here")
     factors: dict | None = Field(None, description="The model after calibration (stiffness_factor, mass_factor, "
                                                    "...), when the file is a calibrated model file")
+    job: str | None = Field(None, description="The calibration job it was saved from; none for a file written by "
+                                              "'axleload calibrate' or placed by hand")
+    saved_at: datetime | None = Field(None, description="When it was saved from that job (UTC)")
+    response: str | None = Field(None, description="The records it was calibrated on: deflection or strain")
+    stations: list[str] = Field(default_factory=list, description="The stations it holds a calibrated influence "
+                                                                  "line for")
+    bridge_kind: str | None = Field(None, description="The kind of the model's bridge (plate, beam, modal)")
+    runs: int | None = Field(None, description="Crossings of weighed trucks it was calibrated with (count)")
+    residual_percent: float | None = Field(None, description="Misfit of the records by the calibrated model (%)")
     error: str | None = Field(None, description="Why the file is not a usable calibrated model file, if it is not")
 
 
@@ -55,7 +64,31 @@ def _model_file(path) -> dict:
         return {**row, "error": "not a JSON file"}
     if not isinstance(doc, dict) or doc.get("schema") != CALIBRATED_MODEL_SCHEMA:
         return {**row, "error": f"not a calibrated model file (schema {CALIBRATED_MODEL_SCHEMA!r})"}
-    return {**row, "factors": doc.get("model") if isinstance(doc.get("model"), dict) else None}
+    return {**row, **_contents(doc)}
+
+
+def _instant(value) -> datetime | None:
+    """An ISO 8601 time the file gives, or None when it gives none (or not one that reads as a time)."""
+    try:
+        return datetime.fromisoformat(value) if isinstance(value, str) else None
+    except ValueError:
+        return None
+
+
+def _contents(doc: dict) -> dict:
+    """What a calibrated model file holds, for the listing: None (or no stations) where it does not say."""
+    def entry(value, kind):
+        return value if isinstance(value, kind) and not isinstance(value, bool) else None
+
+    source = doc.get("saved_from") if isinstance(doc.get("saved_from"), dict) else {}
+    calib = doc.get("calibration") if isinstance(doc.get("calibration"), dict) else {}
+    bridge = doc.get("bridge") if isinstance(doc.get("bridge"), dict) else {}
+    stations = doc.get("stations") if isinstance(doc.get("stations"), list) else []
+    return {"factors": entry(doc.get("model"), dict), "job": entry(source.get("job"), str),
+            "saved_at": _instant(source.get("saved_at")), "response": entry(doc.get("response"), str),
+            "stations": [s["name"] for s in stations if isinstance(s, dict) and isinstance(s.get("name"), str)],
+            "bridge_kind": entry(bridge.get("kind"), str), "runs": entry(calib.get("runs"), int),
+            "residual_percent": entry(calib.get("residual_percent"), (int, float))}
 
 
 @router.get("", response_model=list[ModelFile], operation_id="list_calibrated_models",
@@ -98,6 +131,8 @@ def save_calibrated_model(job_id: str, service: ServiceDep) -> dict:
     if doc.get("schema") != CALIBRATED_MODEL_SCHEMA:
         raise HTTPException(409, f"calibration {job_id} did not write a calibrated model file")
     name = f"calibration-{job_id[:12]}.json"
-    # The same job always saves to the same name (idempotent); written whole or not at all.
+    # Which job and when, for the listing (a loader reads only the model's own keys). The same job always
+    # saves to the same name (idempotent); written whole or not at all.
+    doc["saved_from"] = {"job": job_id, "saved_at": datetime.now(timezone.utc).isoformat()}
     write_json_atomic(doc, service.models_dir / name)
     return {"name": name, "job": job_id, "factors": doc.get("model")}

@@ -24,9 +24,13 @@ def test_a_saved_calibration_model_is_a_file_a_case_names(api, small_case, wait_
         assert resp.status_code == 201, resp.text
         saved = resp.json()
         assert saved["name"] == f"calibration-{calib['id'][:12]}.json"
-        # The file on disk is the job's result, whole; saving again gives the same name.
+        # The file on disk is the job's result, whole, and says which job it came from and when; saving
+        # again gives the same name.
         on_disk = json.loads((tmp_path / "models" / saved["name"]).read_text())
+        source = on_disk.pop("saved_from")
         assert on_disk == client.get(f"/api/jobs/{calib['id']}/result").json()
+        assert source["job"] == calib["id"]
+        assert abs(datetime.fromisoformat(source["saved_at"]).timestamp() - time.time()) < 60
         assert saved["factors"]["stiffness_factor"] == on_disk["model"]["stiffness_factor"]
         assert client.post(f"/api/models/from-job/{calib['id']}").json()["name"] == saved["name"]
 
@@ -66,9 +70,27 @@ def test_saved_models_are_listed_and_deleted(api, small_case, wait_job, tmp_path
         saved = rows[0]
         on_disk = json.loads((models / name).read_text())
         assert saved["factors"] == on_disk["model"] and saved["error"] is None
+        # What it holds, from the file itself: the job and time it was saved from, the records and stations
+        # it was calibrated on, the model's bridge, the runs and the residual.
+        assert saved["job"] == on_disk["saved_from"]["job"] and name == f"calibration-{saved['job'][:12]}.json"
+        assert datetime.fromisoformat(saved["saved_at"]) == datetime.fromisoformat(on_disk["saved_from"]["saved_at"])
+        assert saved["response"] == on_disk["response"] == "deflection"
+        assert saved["stations"] == [s["name"] for s in on_disk["stations"]] and saved["stations"]
+        assert saved["bridge_kind"] == on_disk["bridge"]["kind"] == "plate"
+        assert saved["runs"] == on_disk["calibration"]["runs"] == 1
+        assert saved["residual_percent"] == on_disk["calibration"]["residual_percent"]
         assert saved["size_bytes"] == (models / name).stat().st_size
         assert abs(datetime.fromisoformat(saved["modified_at"]).timestamp() - (models / name).stat().st_mtime) < 1e-3
         assert rows[1]["factors"] is None and "not a calibrated model file" in rows[1]["error"]
+        assert rows[1]["job"] is None and rows[1]["stations"] == [] and rows[1]["saved_at"] is None
+        # A model file written by `axleload calibrate` (or an older save) names no job: listed, without one;
+        # a source that does not read as a time is left out, not a failed listing.
+        cli = {k: v for k, v in on_disk.items() if k != "saved_from"}
+        (models / "cli.json").write_text(json.dumps({**cli, "saved_from": {"job": 7, "saved_at": "yesterday"}}))
+        row = next(r for r in client.get("/api/models").json() if r["name"] == "cli.json")
+        assert row["error"] is None and row["factors"] == on_disk["model"]
+        assert row["job"] is None and row["saved_at"] is None and row["stations"] == saved["stations"]
+        (models / "cli.json").unlink()
 
         assert client.delete(f"/api/models/{name}").status_code == 204
         assert not (models / name).exists()
