@@ -114,6 +114,9 @@ export const api = {
   submitStudy: (body) => request("POST", "/api/studies", body),
   /** A finished calibration's model saved as a file a case names: {name, job, factors}. */
   saveCalibratedModel: (id) => request("POST", `/api/models/from-job/${encodeURIComponent(id)}`),
+  /** The calibrated model files on the server, newest first: name, times, what each holds (or why it is unusable). */
+  calibratedModels: () => request("GET", "/api/models"),
+  deleteCalibratedModel: (name) => request("DELETE", `/api/models/${encodeURIComponent(name)}`),
 };
 
 export const resultUrl = (id, format) =>

@@ -4,6 +4,7 @@
 // API error's `loc` can be pointed back at them. Allowed values, defaults and bounds come from the
 // API's own schema (CaseSchema); only labels and units are written here.
 import {DeckPlan} from "./deck.js";
+import {factorsText, originText} from "./models.js";
 import {clone, getPath, h, joinPath, setPath, splitPath, tidy, uniqueId} from "./util.js";
 
 // Labels of the schema's values (a value the schema adds later shows as itself).
@@ -122,6 +123,7 @@ export class CaseForm {
     this.jsonError = null;
     this.stashedIdentification = null;
     this.modesFiles = [];
+    this.modelFiles = null;  // the saved calibrated model files (GET /api/models); null: not listed
     this.resolveToken = 0;
     this.deck = new DeckPlan({
       onAdd: (x, y) => this.addStation(x, y),
@@ -146,6 +148,12 @@ export class CaseForm {
     this.modesFiles = files || [];
     if (this.case?.bridge?.kind === "modal") this.render();
     this.deck.update(this.case, this.deckExtent());
+  }
+
+  /** The saved calibrated model files: offered by the model-file field, which says when its name is not one. */
+  setModelFiles(files) {
+    this.modelFiles = files;
+    this.updateModelFile();
   }
 
   setCase(caseFile, {dirty = false} = {}) {
@@ -277,6 +285,7 @@ export class CaseForm {
   /** The case changed: tell the page, and ask the server what it would run (defaults, errors). */
   emit() {
     this.deck.update(this.case, this.deckExtent());
+    this.updateModelFile();
     this.onChange(this.case);
     this.scheduleResolve();
   }
@@ -553,6 +562,7 @@ export class CaseForm {
       this.renderBridge(c),
       this.renderSolver(c),
     );
+    this.updateModelFile();
     if (focusKey) this.root.querySelector(`[data-testid="${focusKey}"]`)?.focus();
   }
 
@@ -583,7 +593,7 @@ export class CaseForm {
   }
 
   field({path, text, unit, kind = "number", placeholder, required, options, testid, action, index, hint,
-         value, wide, describe, rerender}) {
+         value, wide, describe, rerender, list}) {
     const id = uniqueId("f");
     if (rerender) action = "set-rerender";  // a choice that changes which fields are shown
     const current = value !== undefined ? value : getPath(this.case, path);
@@ -612,7 +622,7 @@ export class CaseForm {
         id, testid, type: numeric ? "number" : "text", step: numeric ? "any" : null,
         inputmode: numeric ? "decimal" : null, "data-path": action ? null : path, "data-kind": kind,
         "data-action": action, "data-index": index, required: Boolean(required), min: bounds.min, max: bounds.max,
-        placeholder: placeholder !== undefined ? String(placeholder) : shownDefault, autocomplete: "off",
+        placeholder: placeholder !== undefined ? String(placeholder) : shownDefault, autocomplete: "off", list,
       });
       control.value = shown === undefined || shown === null ? ""
         : Array.isArray(shown) ? shown.map(tidy).join(", ") : tidy(shown);
@@ -845,11 +855,59 @@ export class CaseForm {
       this.field({path: mp("n_modes"), text: "Model modes", unit: "count", kind: "int", testid: "model-n-modes"}),
       this.field({path: mp("mesh.nx"), text: "Model mesh along span", unit: "elements", kind: "int", testid: "model-mesh-nx"}),
       this.field({path: mp("mesh.ny"), text: "Model mesh across", unit: "elements", kind: "int", testid: "model-mesh-ny"}),
-      this.field({path: mp("file"), text: "Calibrated model file", unit: "on the server; alone", kind: "text",
-                  testid: "model-file", wide: true}),
+      this.modelFileField(mp("file")),
       this.field({path: mp("use"), text: "Use the file's", options: this.options(mp("use")),
                   value: getPath(c, mp("use")) ?? this.schema?.defaultOf(mp("use"), c), testid: "model-use"}),
       h("p", {class: "field-hint wide"}, "Another bridge for the model, and calibration trucks: advanced JSON editor."));
+  }
+
+  /** The calibrated model file: free text (an operator's file), offering the saved ones, saying what it names. */
+  modelFileField(path) {
+    const listId = uniqueId("saved-models");
+    const field = this.field({path, text: "Calibrated model file", unit: "on the server; alone", kind: "text",
+                              testid: "model-file", wide: true, list: listId,
+                              placeholder: "a saved model's name (pick from the list)"});
+    const noteId = uniqueId("f");
+    const note = h("p", {id: noteId, class: "field-hint", testid: "model-file-note", role: "status"});
+    field.querySelector("input").setAttribute("aria-describedby", noteId);
+    field.append(h("datalist", {id: listId, testid: "model-file-options"}), note);
+    return field;
+  }
+
+  /** Refresh the model-file field's offered names and its note from the listing and the case. */
+  updateModelFile() {
+    const options = this.root.querySelector('[data-testid="model-file-options"]');
+    const note = this.root.querySelector('[data-testid="model-file-note"]');
+    if (!options || !note) return;
+    const usable = (this.modelFiles || []).filter((f) => !f.error);
+    options.replaceChildren(...usable.map((f) => h("option", {value: f.name,
+      label: [factorsText(f.factors), f.job ? `calibration ${f.job.slice(0, 8)}` : ""].filter(Boolean).join(" · ")})));
+    const name = getPath(this.case, "identification.model.file");
+    const file = (this.modelFiles || []).find((f) => f.name === name);
+    let text = "";
+    let state = "";
+    if (this.modelFiles === null) {
+      text = "The saved models could not be listed: the name is checked when the case is run.";
+    } else if (!name) {
+      text = usable.length ? `${usable.length} saved model file${usable.length === 1 ? "" : "s"}: pick one from `
+        + "the list (Saved models, in the field panel, shows what each holds), or name a file an operator placed "
+        + "in the models directory."
+        : "No saved model files yet: calibrate in the field panel and save its model, or name a file an operator "
+          + "placed in the models directory.";
+    } else if (!file) {
+      state = "missing";
+      text = `${name} is not among the saved model files on the server: the server refuses a case that names a `
+        + "file it does not have (a file in a subfolder of the models directory is not listed).";
+    } else if (file.error) {
+      state = "unusable";
+      text = `${name} is on the server but is not a usable calibrated model file: ${file.error}.`;
+    } else {
+      state = "saved";
+      text = `${name}: ${factorsText(file.factors) || "no factors given"}; ${originText(file)}.`;
+    }
+    note.textContent = text;
+    note.dataset.state = state;
+    note.classList.toggle("error", state === "missing" || state === "unusable");
   }
 
   /** Where the identification's axle paths come from: exact, or axle detectors. */

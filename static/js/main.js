@@ -1,11 +1,13 @@
 // Wiring: presets → case form (with deck plan) → run → results; comparisons; the paper's Table 2;
-// uploads (modes files, measured records); sweeps; jobs panel (reopening past jobs); influence view.
+// uploads (modes files, measured records); sweeps; jobs panel (reopening past jobs); influence view;
+// the saved calibrated model files (listed, used in the form's case, deleted).
 import {api, token} from "./api.js";
 import {canonical, CaseForm} from "./case-form.js";
 import {CompareView} from "./compare.js";
 import {FieldPanel} from "./field.js";
 import {InfluenceView} from "./influence.js";
 import {JobsPanel, RunStatus} from "./jobs.js";
+import {SavedModels} from "./models.js";
 import {PaperPanel} from "./paper.js";
 import {ResultsView} from "./results.js";
 import {CaseSchema} from "./schema.js";
@@ -110,19 +112,30 @@ const field = new FieldPanel($("field-panel"), {
   getCase: () => form.getCase(),
   caseProblem: () => (form.jsonError ? "The advanced JSON is not valid: fix it first (nothing was sent)." : null),
   onSubmitted: () => jobs.refresh(),
-  onUseModel: (name) => useCalibratedModel(name),
+  onUseModel: (name) => {
+    useCalibratedModel(name);
+    models.refresh();  // the file just saved joins the list
+  },
+});
+const models = new SavedModels($("models-block"), {
+  onUse: (name) => useCalibratedModel(name),
+  onList: (files) => form.setModelFiles(files),
 });
 
-/** The form's identification through a saved calibrated model file (given alone, as the schema asks). */
+/** The form's identification through a saved calibrated model file (given alone, as the schema asks);
+ * null, or why it could not. */
 function useCalibratedModel(name) {
   const c = form.getCase();
   if (!c?.identification) {
-    form.showMessage("The case in the form has no identification block to use the calibrated model in.");
-    return;
+    const why = c ? "the case in the form has no identification block to use the calibrated model in."
+      : "the form has no case yet: load a preset first.";
+    form.showMessage(`Could not use ${name}: ${why}`);
+    return why;
   }
   const use = c.identification.model?.use;
   c.identification.model = {file: name, ...(use ? {use} : {})};
   form.setCase(c, {dirty: true});
+  return null;
 }
 
 const scrollTo = (testid) => $(testid).scrollIntoView({behavior: "smooth", block: "start"});
@@ -366,6 +379,7 @@ async function init() {
     form.showMessage(`Could not read the API's schema (${err.message}): choices fall back to their labels.`);
   }
   await refreshModes();
+  await models.refresh();
   try {
     presets = await api.presets();
     presetSelect.append(...presets.map((p) => h("option", {value: p.name}, `${p.name}: ${p.description}`)));
