@@ -34,6 +34,12 @@ function calibratedOnText(file) {
   return parts.join(" · ");
 }
 
+/** A saved file named by a submitted job since its save (retention counts from then): that time is newer. */
+function lastUsed(file) {
+  if (!file.job || !file.saved_at) return false;
+  return Date.parse(file.modified_at) - Date.parse(file.saved_at) > 1000;  // ms: more than the write itself
+}
+
 const sizeText = (bytes) => (bytes < 1024 ? `${bytes} B` : `${fmt(bytes / 1024, 1)} kB`);
 
 export class SavedModels {
@@ -115,7 +121,9 @@ export class SavedModels {
       h("td", {testid: "saved-model-origin", title: file.job ? `job ${file.job}` : ""},
         h("div", {class: "when"}, formatTime(file.job ? file.saved_at || file.modified_at : file.modified_at)),
         h("div", {class: "hint"}, file.job ? `from calibration ${file.job.slice(0, 8)}`
-          : "no calibration job recorded (written by axleload calibrate or placed by hand)")),
+          : "no calibration job recorded (written by axleload calibrate or placed by hand)"),
+        lastUsed(file) ? h("div", {class: "hint", testid: "saved-model-used"},
+          `last named by a job ${formatTime(file.modified_at)}`) : null),
       h("td", {}, ...holds),
       h("td", {class: "num", testid: "saved-model-size", title: `${file.size_bytes} bytes`}, sizeText(file.size_bytes)),
       h("td", {}, h("div", {class: "actions"},

@@ -5,6 +5,8 @@ saved names and saying when its name is not one, the server's 404 and 422 shown;
 """
 from __future__ import annotations
 
+import time
+from datetime import datetime
 from urllib.parse import urlparse
 
 from .conftest import Dashboard
@@ -94,9 +96,18 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     assert name in dashboard.el("models-status").inner_text()
     dashboard.el("models-block").screenshot(path=str(screenshots_dir / "models-list.png"))
     dashboard.el("ident-model").screenshot(path=str(screenshots_dir / "models-form-field.png"))
+    # (A use is told from the save when it comes over 1 s later: make sure it does.)
+    time.sleep(max(0.0, datetime.fromisoformat(info["saved_at"]).timestamp() + 1.5 - time.time()))
     ran = dashboard.run(timeout=60_000)
     assert name in client.get(f"/api/jobs/{ran}/result").json()["identification"]["model"]["label"]
     assert name in dashboard.el("ident-model-label").inner_text()
+
+    # The run named the file: a use (retention counts from it), shown once the list is refreshed.
+    assert row.get_by_test_id("saved-model-used").count() == 0
+    dashboard.el("models-refresh").click()
+    used = client.get("/api/models").json()[0]["modified_at"]
+    row.get_by_test_id("saved-model-used").wait_for()
+    assert used > info["modified_at"]
 
     # Delete asks first: dismissed, nothing is sent.
     delete_path = f"/api/models/{name}"
