@@ -59,7 +59,8 @@ export class SavedModels {
     this.total = $("models-total");
     this.files = null;
     this.refreshToken = 0;
-    $("models-refresh").addEventListener("click", () => this.refresh());
+    this.refreshButton = $("models-refresh");
+    this.refreshButton.addEventListener("click", () => this.refresh());
   }
 
   setStatus(text) {
@@ -165,5 +166,9 @@ export class SavedModels {
         : `Could not delete ${file.name}: ${err.message}`);
     }
     await this.refresh();
+    // The row went with the focus on its button: keep the keyboard in the list.
+    if (!this.root.contains(button)) {
+      (this.view.querySelector('[data-testid="saved-model-delete"]') || this.refreshButton).focus();
+    }
   }
 }

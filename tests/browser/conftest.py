@@ -35,9 +35,15 @@ def _free_port() -> int:
 
 
 @pytest.fixture(scope="session")
-def server(tmp_path_factory):
+def data_dir(tmp_path_factory) -> Path:
+    """The server's data directory (for a file an operator would place there by hand, as in ``models/``)."""
+    return tmp_path_factory.mktemp("axleload-browser")
+
+
+@pytest.fixture(scope="session")
+def server(data_dir):
     """The app on a free port, in a background thread; yields its base URL."""
-    settings = Settings(data_dir=tmp_path_factory.mktemp("axleload-browser"), executor="inline")
+    settings = Settings(data_dir=data_dir, executor="inline")
     port = _free_port()
     config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=port, log_level="warning",
                             lifespan="on")

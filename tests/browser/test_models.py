@@ -5,6 +5,7 @@ saved names and saying when its name is not one, the server's 404 and 422 shown;
 """
 from __future__ import annotations
 
+import json
 import time
 from datetime import datetime
 from urllib.parse import urlparse
@@ -125,6 +126,7 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     assert requests_to(dashboard, "DELETE", delete_path) == 1
     assert client.get("/api/models").json() == []
     assert dashboard.el("models-status").inner_text() == f"Deleted {name}."
+    assert page.evaluate("() => document.activeElement.dataset.testid") == "models-refresh"  # focus kept in the list
     dashboard.el("models-empty").wait_for()
     assert note.get_attribute("data-state") == "missing" and options.count() == 0
     jobs_before = dashboard.job_posts()
@@ -148,3 +150,51 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     wait_rows(dashboard, 0)
     # The page logs the refused requests (the 422 and the 404) as console errors: both expected here.
     dashboard.allowed_console += [r"status of 422", r"status of 404"]
+
+
+def test_files_an_operator_placed_are_listed_and_offered_or_flagged(dashboard, client, data_dir, tmp_path, realistic):
+    from app.cli import main
+
+    clear_models(client)
+    models = data_dir / "models"
+    models.mkdir(exist_ok=True)
+    # A model written by `axleload calibrate` and copied in by hand, and a stray JSON file that is no model.
+    case = realistic(client.get("/api/presets/baseline").json(), 5.0)
+    case["bridge"].update(mesh={"nx": 12, "ny": 8}, n_modes=8)
+    (tmp_path / "case.json").write_text(json.dumps(case))
+    assert main(["calibrate", str(tmp_path / "case.json"), "-o", str(models / "bridge-a.json")]) == 0
+    (models / "notes.json").write_text('{"not": "a model"}')
+    dashboard.el("models-refresh").click()
+    wait_rows(dashboard, 2)
+    page = dashboard.page
+    operator = page.locator("[data-testid=saved-model][data-name='bridge-a.json']")
+    stray = page.locator("[data-testid=saved-model][data-name='notes.json']")
+    factors = json.loads((models / "bridge-a.json").read_text())["model"]
+    assert f"stiffness × {factors['stiffness_factor']:.4f}" in operator.get_by_test_id("saved-model-factors").inner_text()
+    assert "no calibration job recorded" in operator.get_by_test_id("saved-model-origin").inner_text()
+    assert operator.get_attribute("data-usable") == "true" and stray.get_attribute("data-usable") == "false"
+    assert "not a calibrated model file" in stray.get_by_test_id("saved-model-problem").inner_text()
+    assert stray.get_by_test_id("saved-model-use").is_disabled()
+
+    # No case in the form yet: "use" says why, and changes nothing.
+    operator.get_by_test_id("saved-model-use").click()
+    assert "load a preset first" in dashboard.el("models-error").inner_text()
+    dashboard.load_preset("baseline")
+    dashboard.el("ident-model-toggle").check()
+    # The form's field offers the usable file only; naming the stray one is flagged.
+    options = page.locator("[data-testid=model-file-options] option")
+    assert options.evaluate_all("os => os.map(o => o.value)") == ["bridge-a.json"]
+    note = dashboard.el("model-file-note")
+    assert "1 saved model file: pick one" in note.inner_text()
+    dashboard.el("model-file").fill("notes.json")
+    assert note.get_attribute("data-state") == "unusable" and "not a usable calibrated model file" in note.inner_text()
+    operator.get_by_test_id("saved-model-use").click()
+    assert dashboard.el("models-error").is_hidden()
+    assert dashboard.case_json()["identification"]["model"] == {"file": "bridge-a.json"}
+    assert note.get_attribute("data-state") == "saved" and "no calibration job recorded" in note.inner_text()
+
+    # The stray file deleted from the page; the operator's stays.
+    page.once("dialog", lambda d: d.accept())
+    stray.get_by_test_id("saved-model-delete").click()
+    wait_rows(dashboard, 1)
+    assert sorted(p.name for p in models.iterdir()) == ["bridge-a.json"]
