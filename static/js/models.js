@@ -107,7 +107,7 @@ export class SavedModels {
       h("caption", {class: "sr-only"}, "Saved calibrated model files, newest first"),
       h("thead", {}, h("tr", {}, h("th", {scope: "col"}, "File"), h("th", {scope: "col"}, "Saved"),
         h("th", {scope: "col"}, "Holds"), h("th", {scope: "col", class: "num"}, "Size"),
-        h("th", {scope: "col"}, h("span", {class: "sr-only"}, "Actions")))),
+        h("th", {scope: "col"}, "Actions"))),
       h("tbody", {}, ...files.map((file) => this.row(file)))));
   }
 
@@ -125,7 +125,7 @@ export class SavedModels {
           : "no calibration job recorded (written by axleload calibrate or placed by hand)"),
         lastUsed(file) ? h("div", {class: "hint", testid: "saved-model-used"},
           `last named by a job ${formatTime(file.modified_at)}`) : null),
-      h("td", {}, ...holds),
+      h("td", {class: "holds"}, ...holds),
       h("td", {class: "num", testid: "saved-model-size", title: `${file.size_bytes} bytes`}, sizeText(file.size_bytes)),
       h("td", {}, h("div", {class: "actions"},
         h("button", {type: "button", class: "small primary", testid: "saved-model-use", disabled: !usable,

@@ -152,7 +152,8 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     dashboard.allowed_console += [r"status of 422", r"status of 404"]
 
 
-def test_files_an_operator_placed_are_listed_and_offered_or_flagged(dashboard, client, data_dir, tmp_path, realistic):
+def test_files_an_operator_placed_are_listed_and_offered_or_flagged(dashboard, client, data_dir, tmp_path, realistic,
+                                                                   screenshots_dir):
     from app.cli import main
 
     clear_models(client)
@@ -198,3 +199,11 @@ def test_files_an_operator_placed_are_listed_and_offered_or_flagged(dashboard, c
     stray.get_by_test_id("saved-model-delete").click()
     wait_rows(dashboard, 1)
     assert sorted(p.name for p in models.iterdir()) == ["bridge-a.json"]
+
+    # On a phone, in the dark theme: the list scrolls inside its box, the page does not widen.
+    page.set_viewport_size({"width": 390, "height": 844})
+    page.emulate_media(color_scheme="dark")
+    page.wait_for_timeout(200)
+    widths = page.evaluate("() => [document.documentElement.scrollWidth, document.body.scrollWidth]")
+    assert max(widths) <= 390, widths
+    dashboard.el("models-block").screenshot(path=str(screenshots_dir / "models-narrow-dark.png"))
