@@ -880,8 +880,11 @@ export class CaseForm {
     const note = this.root.querySelector('[data-testid="model-file-note"]');
     if (!options || !note) return;
     const usable = (this.modelFiles || []).filter((f) => !f.error);
-    options.replaceChildren(...usable.map((f) => h("option", {value: f.name,
-      label: [factorsText(f.factors), f.job ? `calibration ${f.job.slice(0, 8)}` : ""].filter(Boolean).join(" · ")})));
+    if (options.filesShown !== this.modelFiles) {  // (the case changes far more often than the listing)
+      options.filesShown = this.modelFiles;
+      options.replaceChildren(...usable.map((f) => h("option", {value: f.name,
+        label: [factorsText(f.factors), f.job ? `calibration ${f.job.slice(0, 8)}` : ""].filter(Boolean).join(" · ")})));
+    }
     const name = getPath(this.case, "identification.model.file");
     const file = (this.modelFiles || []).find((f) => f.name === name);
     let text = "";
@@ -905,7 +908,7 @@ export class CaseForm {
       state = "saved";
       text = `${name}: ${factorsText(file.factors) || "no factors given"}; ${originText(file)}.`;
     }
-    note.textContent = text;
+    if (note.textContent !== text) note.textContent = text;  // a live region: said again only when it changes
     note.dataset.state = state;
     note.classList.toggle("error", state === "missing" || state === "unusable");
   }
