@@ -120,6 +120,10 @@ const field = new FieldPanel($("field-panel"), {
 const models = new SavedModels($("models-block"), {
   onUse: (name) => useCalibratedModel(name),
   onList: (files) => form.setModelFiles(files),
+  onOpenJob: async (id) => {
+    await field.openCalibration({id});  // (a job deleted since: the calibration view says so)
+    $("calib-block").scrollIntoView({behavior: "smooth", block: "start"});
+  },
 });
 
 /** The form's identification through a saved calibrated model file (given alone, as the schema asks);

@@ -45,13 +45,15 @@ const sizeText = (bytes) => (bytes < 1024 ? `${bytes} B` : `${fmt(bytes / 1024, 
 export class SavedModels {
   /**
    * @param {HTMLElement} root the block holding the list (models-view, -status, -error, -total, -refresh)
-   * @param {{onUse: Function, onList: Function}} hooks onUse(name) names the file in the form's case and
-   *   returns null, or why it could not; onList(files) is told every fresh listing (null when it failed)
+   * @param {{onUse: Function, onList: Function, onOpenJob: Function}} hooks onUse(name) names the file in the
+   *   form's case and returns null, or why it could not; onList(files) is told every fresh listing (null when
+   *   it failed); onOpenJob(id) shows the calibration a file was saved from
    */
-  constructor(root, {onUse, onList}) {
+  constructor(root, {onUse, onList, onOpenJob}) {
     this.root = root;
     this.onUse = onUse;
     this.onList = onList;
+    this.onOpenJob = onOpenJob;
     const $ = (id) => root.querySelector(`[data-testid="${id}"]`);
     this.view = $("models-view");
     this.status = $("models-status");
@@ -121,7 +123,10 @@ export class SavedModels {
       h("th", {scope: "row"}, h("code", {testid: "saved-model-name"}, file.name)),
       h("td", {testid: "saved-model-origin", title: file.job ? `job ${file.job}` : ""},
         h("div", {class: "when"}, formatTime(file.job ? file.saved_at || file.modified_at : file.modified_at)),
-        h("div", {class: "hint"}, file.job ? `from calibration ${file.job.slice(0, 8)}`
+        h("div", {class: "hint"}, file.job
+          ? ["from calibration ", h("button", {type: "button", class: "link", testid: "saved-model-job",
+                                               "aria-label": `Open calibration ${file.job.slice(0, 8)}, which saved ${file.name}`,
+                                               onclick: () => this.onOpenJob?.(file.job)}, file.job.slice(0, 8))]
           : "no calibration job recorded (written by axleload calibrate or placed by hand)"),
         lastUsed(file) ? h("div", {class: "hint", testid: "saved-model-used"},
           `last named by a job ${formatTime(file.modified_at)}`) : null),

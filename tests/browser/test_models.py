@@ -74,6 +74,10 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     assert f"mass × {info['factors']['mass_factor']:.4f}" in factors
     assert f"from calibration {job[:8]}" in row.get_by_test_id("saved-model-origin").inner_text()
     assert row.get_by_test_id("saved-model-origin").get_attribute("title") == f"job {job}"
+    # The job it came from opens in the calibration view (the factors it shows are that job's).
+    dashboard.el("calib-view").evaluate("v => v.replaceChildren()")
+    row.get_by_test_id("saved-model-job").click()
+    dashboard.el("calib-job").get_by_text(f"Calibration {job[:8]}").wait_for()
     calibrated_on = row.get_by_test_id("saved-model-calibrated-on").inner_text()
     assert "deflection at S1, S2, S4, S5" in calibrated_on and "plate bridge" in calibrated_on
     assert f"residual {info['residual_percent']:.2f} %" in calibrated_on and "1 run" in calibrated_on
