@@ -179,8 +179,8 @@ export class FieldPanel {
       try {
         const saved = await api.saveCalibratedModel(job.id);
         this.onUseModel?.(saved.name, job);
-        note.textContent = `Saved as ${saved.name} (listed under Saved models below): the form's identification now uses it `
-          + "(identification.model.file). Run the case to identify with the calibrated model.";
+        note.textContent = `Saved as ${saved.name} (listed under Saved models below): the form's identification `
+          + "now uses it (identification.model.file). Run the case to identify with the calibrated model.";
       } catch (err) {
         note.textContent = `Could not use the model: ${err.message}`;
       } finally {

@@ -15,11 +15,13 @@ export function factorsText(factors) {
   return parts.join(", ");
 }
 
+const NO_JOB = "no calibration job recorded (written by axleload calibrate or placed by hand)";
+
 /** Where a file came from: "saved <time> from calibration <id>", or what the server knows of it. */
 export function originText(file) {
-  if (file.job) return `saved ${formatTime(file.saved_at || file.modified_at)} from calibration ${file.job.slice(0, 8)}`;
-  return `no calibration job recorded (written by axleload calibrate or placed by hand); last changed `
-    + formatTime(file.modified_at);
+  const job = file.job?.slice(0, 8);
+  if (job) return `saved ${formatTime(file.saved_at || file.modified_at)} from calibration ${job}`;
+  return `${NO_JOB}; last changed ${formatTime(file.modified_at)}`;
 }
 
 /** The records, stations, bridge and fit a file was calibrated with, in words. */
@@ -123,11 +125,7 @@ export class SavedModels {
       h("th", {scope: "row"}, h("code", {testid: "saved-model-name"}, file.name)),
       h("td", {testid: "saved-model-origin", title: file.job ? `job ${file.job}` : ""},
         h("div", {class: "when"}, formatTime(file.job ? file.saved_at || file.modified_at : file.modified_at)),
-        h("div", {class: "hint"}, file.job
-          ? ["from calibration ", h("button", {type: "button", class: "link", testid: "saved-model-job",
-                                               "aria-label": `Open calibration ${file.job.slice(0, 8)}, which saved ${file.name}`,
-                                               onclick: () => this.onOpenJob?.(file.job)}, file.job.slice(0, 8))]
-          : "no calibration job recorded (written by axleload calibrate or placed by hand)"),
+        h("div", {class: "hint"}, file.job ? ["from calibration ", this.jobButton(file)] : NO_JOB),
         lastUsed(file) ? h("div", {class: "hint", testid: "saved-model-used"},
           `last named by a job ${formatTime(file.modified_at)}`) : null),
       h("td", {class: "holds"}, ...holds),
@@ -141,6 +139,14 @@ export class SavedModels {
         h("button", {type: "button", class: "small danger", testid: "saved-model-delete",
                      "aria-label": `Delete ${file.name}`, onclick: (e) => this.remove(file, e.currentTarget)},
           "Delete"))));
+  }
+
+  /** The calibration a file was saved from, as a button that shows it in the calibration view. */
+  jobButton(file) {
+    const job = file.job.slice(0, 8);
+    return h("button", {type: "button", class: "link", testid: "saved-model-job",
+                        "aria-label": `Open calibration ${job}, which saved ${file.name}`,
+                        onclick: () => this.onOpenJob?.(file.job)}, job);
   }
 
   use(file) {
