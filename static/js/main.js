@@ -272,7 +272,11 @@ async function submitAndShow(submit, what) {
     job = await submit(caseFile);
   } catch (err) {
     runButton.disabled = false;
-    if (err.status === 422) form.showErrors(err.fieldErrors, err.message);
+    if (err.status === 422) {
+      form.showErrors(err.fieldErrors, err.message);
+      // A model file refused (deleted meanwhile, say): the list and the form's field catch up with the server.
+      if (err.fieldErrors.some((e) => (e.loc || []).join(".").endsWith("model.file"))) models.refresh();
+    }
     else form.showMessage(`Could not submit ${what}: ${err.message}`);
     return null;
   }

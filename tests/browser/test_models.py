@@ -142,7 +142,16 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     assert dashboard.job_posts() == jobs_before + 1
     assert page.locator("[data-field-path='identification.model.file'] .field-error").count() == 1
 
-    # Saved again over HTTP, then deleted behind the page's back: the page's delete meets a 404 and says so.
+    # Saved again over HTTP and deleted behind the page's back twice: a run refused for the file brings the
+    # list up to date; the page's delete meets a 404 and says so.
+    assert client.post(f"/api/models/from-job/{job}").status_code == 201
+    dashboard.el("models-refresh").click()
+    row.wait_for()
+    assert client.delete(delete_path).status_code == 204
+    dashboard.el("run-button").click()
+    wait_rows(dashboard, 0)
+    assert note.get_attribute("data-state") == "missing"
+
     assert client.post(f"/api/models/from-job/{job}").status_code == 201
     dashboard.el("models-refresh").click()
     row.wait_for()
