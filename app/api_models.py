@@ -45,8 +45,12 @@ ERRORS: dict[int | str, dict] = {
 NOT_FOUND = {404: {"model": Problem, "description": "No such job (or case)"}}
 CONFLICT = {409: {"model": Problem, "description": "The job has no result (yet): it is not successful"}}
 #: A sweep's case recomputed on demand (its full result was not kept).
-CASE_RESULT = {409: {"model": Problem, "description": "The case's result, recomputed, no longer matches the sweep's "
-                                                     "row (the engine changed since it ran): rerun the sweep"},
+CASE_RESULT = {404: {"model": Problem, "description": "No such job or case, or the case failed or was not run "
+                                                     "(the sweep stopped before it): the detail says which"},
+               409: {"model": Problem, "description": "The case has not finished yet (its sweep is running: ask "
+                                                     "again later), or its result, recomputed, no longer matches "
+                                                     "the sweep's row (the engine changed since it ran): rerun the "
+                                                     "sweep"},
                503: {"model": Problem, "description": "The case could not be recomputed now (its worker died, or it "
                                                      "took too long): try again"}}
 

@@ -16,6 +16,7 @@ import json
 import logging
 import math
 import os
+import queue
 import re
 import shutil
 import threading
@@ -37,7 +38,7 @@ from .schemas import CaseSchema, StudyRequestSchema, SweepSchema, clean_loc
 from .settings import Settings
 from .store import JobRecord, JobStore
 
-__all__ = ["CaseResultChanged", "InputError", "JobService", "ServiceUnavailable"]
+__all__ = ["CasePending", "CaseResultChanged", "CaseUnavailable", "InputError", "JobService", "ServiceUnavailable"]
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +51,9 @@ MAX_CHUNK = 64
 CHUNKS_PER_WORKER = 4
 #: Shortest interval between two progress writes of a sweep (s).
 PROGRESS_WRITE_S = 0.25
+#: Shortest interval between two writes of a running sweep's table (s): a finished chunk of cases
+#: shows in ``result.json`` within this time (the dashboard polls a table every 1.5 s).
+TABLE_WRITE_S = 1.0
 #: Deepest JSON value accepted in a sweep grid (a grid value replaces one case-file field).
 MAX_GRID_DEPTH = 8
 #: Longest error text kept with a job or shown in a 422.
@@ -154,6 +158,77 @@ class CaseResultChanged(RuntimeError):
     """A sweep's case, recomputed on demand, no longer gives the numbers of the sweep's row: a 409."""
 
 
+class CaseUnavailable(LookupError):
+    """A sweep's case has no result to show (it failed, or was never run): a 404 saying why."""
+
+
+class CasePending(CaseUnavailable):
+    """A case of a running sweep that has not finished yet: a 409 (ask again once its row is done)."""
+
+
+class _SweepTable:
+    """A sweep's table of rows (``result.json``, schema :data:`SWEEP_SCHEMA`), kept up to date as its
+    chunks of cases finish.
+
+    Every row starts ``pending``; a finished case's row becomes ``successful`` (its summary) or
+    ``failed`` (its error). The file is rewritten atomically (a reader sees the previous table or the
+    next one, never half of one), at most every :data:`TABLE_WRITE_S` while the sweep runs (a write
+    serialises every row: one per finished chunk would cost a sweep of many small chunks dearly).
+    ``complete`` says whether every case has its final row; a sweep that stops early (dismissed,
+    failed, interrupted) marks the rows it did not finish ``not_run``, with the reason.
+    """
+
+    def __init__(self, path: Path, parameters: list[str], cases: list[dict]):
+        self.path, self.parameters = path, parameters
+        self.rows = [{"index": i, "values": c["values"], "status": "pending"} for i, c in enumerate(cases)]
+        self.n_done = 0
+        self._dirty = True
+        self._written = -math.inf
+
+    def put(self, index: int, row: dict) -> None:
+        if self.rows[index]["status"] == "pending":
+            self.n_done += 1
+        self.rows[index] = row
+        self._dirty = True
+
+    def wait_s(self) -> float | None:
+        """Seconds until unwritten rows are due on disk (0: now); None when the file is current."""
+        if not self._dirty:
+            return None
+        return max(0.0, self._written + TABLE_WRITE_S - time.monotonic())
+
+    def write(self) -> None:
+        complete = self.n_done == len(self.rows)
+        write_json_atomic({"schema": SWEEP_SCHEMA, "parameters": self.parameters, "n_cases": len(self.rows),
+                           "complete": complete, "n_done": self.n_done, "rows": self.rows}, self.path)
+        self._dirty = False
+        self._written = time.monotonic()
+
+    def close(self, reason: str) -> None:
+        """The sweep stops here: the rows it did not finish become ``not_run`` (``reason`` says why)."""
+        self.rows = [_not_run(r, reason) for r in self.rows]
+        self.write()
+
+
+def _not_run(row: dict, reason: str) -> dict:
+    if row.get("status") != "pending":
+        return row
+    return {"index": row["index"], "values": row.get("values"), "status": "not_run", "reason": reason}
+
+
+def close_sweep_table(path: Path, reason: str) -> bool:
+    """Mark the pending rows of a sweep's table written by a service that is gone ``not_run``."""
+    try:
+        table = json.loads(path.read_text())
+        if table.get("schema") != SWEEP_SCHEMA or table.get("complete", True):
+            return False
+        table["rows"] = [_not_run(r, reason) for r in table["rows"]]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return False
+    write_json_atomic(table, path)
+    return True
+
+
 def sweep_chunks(n_cases: int, workers: int) -> list[range]:
     """The cases of a sweep split into the tasks handed to workers.
 
@@ -184,15 +259,19 @@ class _SweepProgress:
 
     def __init__(self, store: JobStore, job_id: str, n_cases: int):
         self.store, self.job_id, self.n = store, job_id, n_cases
-        self._done: dict[int, float] = {}  # first case of a task → cases of it done
+        self._running: dict[tuple[int, int], float] = {}  # a running task's chunk → cases of it done
+        self._ended: set[tuple[int, int]] = set()  # chunks finished, or given up (rerun case by case)
+        self._finished = 0  # cases in finished chunks
         self._lock = threading.Lock()
         self._last_write = 0.0
         self._wanted = True
 
     def report(self, chunk: range, fraction: float) -> bool:
         """A task's report (``fraction`` of ``chunk`` done); False once the sweep is no longer wanted."""
+        key = (chunk.start, chunk.stop)
         with self._lock:
-            self._done[chunk.start] = max(self._done.get(chunk.start, 0.0), fraction * len(chunk))
+            if key not in self._ended:  # (a late report of a chunk already counted)
+                self._running[key] = max(self._running.get(key, 0.0), fraction * len(chunk))
             if time.monotonic() - self._last_write < PROGRESS_WRITE_S:
                 return self._wanted
             return self._write()
@@ -200,28 +279,44 @@ class _SweepProgress:
     def finished(self, chunk: range) -> bool:
         """A task's cases are in the table; False once the sweep is no longer wanted."""
         with self._lock:
-            self._done[chunk.start] = len(chunk)
+            self._forget((chunk.start, chunk.stop))
+            self._finished += len(chunk)
             return self._write()
 
+    def forget(self, chunk: range) -> None:
+        """A chunk whose worker died: its cases count again as each is rerun alone."""
+        with self._lock:
+            self._forget((chunk.start, chunk.stop))
+
+    def _forget(self, key: tuple[int, int]) -> None:
+        self._running.pop(key, None)
+        self._ended.add(key)
+
     def _write(self) -> bool:
-        done = sum(self._done.values())
+        done = self._finished + sum(self._running.values())
         self._last_write = time.monotonic()
         self._wanted = self.store.set_progress(self.job_id, 100.0 * done / self.n, f"{int(done)}/{self.n} cases")
         return self._wanted
 
 
 class _SweepRun:
-    """Hands a sweep's cases to the runner in chunks and collects each case's outcome.
+    """Hands a sweep's cases to the runner in chunks and collects each chunk's outcomes as it finishes
+    (in whatever order the workers finish them).
 
     A chunk whose worker died is run again one case per task, so the case that kills its worker
     fails alone and the others of its chunk succeed.
     """
+
+    #: What :meth:`outcomes` gives for a chunk whose worker died: its cases go again one by one.
+    RETRY = "retry"
 
     def __init__(self, service: JobService, job_id: str, cases: list[dict], attachments: dict, keep: bool,
                  futures: list):
         self.service, self.job_id, self.cases, self.keep = service, job_id, cases, keep
         self.attachments, self.futures = attachments, futures
         self.progress = _SweepProgress(service.store, job_id, len(cases))
+        self._done: queue.SimpleQueue = queue.SimpleQueue()  # (chunk, future) of each task that ended
+        self.outstanding = 0  # tasks submitted whose outcomes are not collected yet
 
     def submit(self, chunk: range, report: bool):
         files = {self.cases[i]["case"]["bridge"].get("file") for i in chunk}
@@ -232,10 +327,22 @@ class _SweepRun:
             {f: self.attachments[f] for f in files if f in self.attachments} or None,
             self.service.limits.as_dict(), self.keep, on_progress=on_progress)
         self.futures.append(future)
+        self.outstanding += 1
+        future.add_done_callback(lambda f, chunk=chunk: self._done.put((chunk, f)))
         return future
 
-    def outcomes(self, chunk: range, future) -> list[tuple[dict | None, BaseException | None]] | None:
-        """``(value, None)`` or ``(None, exception)`` per case of ``chunk``; None when dismissed."""
+    def next_done(self, timeout: float | None) -> tuple[range, object] | None:
+        """The next task to end (waiting at most ``timeout`` s; None: for ever), or None on timeout."""
+        try:
+            found = self._done.get(timeout=timeout)
+        except queue.Empty:
+            return None
+        self.outstanding -= 1
+        return found
+
+    def outcomes(self, chunk: range, future) -> list[tuple[dict | None, BaseException | None]] | str | None:
+        """``(value, None)`` or ``(None, exception)`` per case of ``chunk``; None when dismissed;
+        :data:`RETRY` when its worker died (its cases are then submitted again, one per task)."""
         service = self.service
         value, exc = service._outcome(future)
         if isinstance(exc, JobCancelled) or service.store.status(self.job_id) != "running":
@@ -243,14 +350,10 @@ class _SweepRun:
         if isinstance(exc, WorkerDied) and len(chunk) > 1:
             log.warning("sweep %s: a worker died in cases %d-%d; running them one by one", self.job_id,
                         chunk.start, chunk.stop - 1)
-            singles = [self.submit(range(i, i + 1), report=False) for i in chunk]
-            found = []
-            for i, fut in zip(chunk, singles):
-                one = self.outcomes(range(i, i + 1), fut)
-                if one is None:
-                    return None
-                found.extend(one)
-            return found
+            self.progress.forget(chunk)
+            for i in chunk:
+                self.submit(range(i, i + 1), report=False)
+            return self.RETRY
         if exc is not None:
             return [(None, exc)] * len(chunk)
         if value.get("files"):
@@ -268,7 +371,10 @@ class JobService:
         self.store = store or JobStore(settings.resolved_database_url)
         interrupted = self.store.interrupt_unfinished()
         if interrupted:
-            log.warning("%d job(s) from a previous run were interrupted and marked failed", interrupted)
+            log.warning("%d job(s) from a previous run were interrupted and marked failed", len(interrupted))
+        for job_id in interrupted:  # a sweep's table keeps the rows it finished; the others were not run
+            close_sweep_table(settings.jobs_dir / job_id / "result.json",
+                              "the service restarted before this case finished")
         self.runner = runner or make_runner(settings)
         # Plots for the dashboard get a worker of their own: they must not queue behind long jobs.
         self.plot_runner = self.runner if runner is not None or settings.executor == "dask" \
@@ -599,10 +705,16 @@ class JobService:
         directory = self.job_dir(job_id)
         keep = sweep.case_results == "stored"
         futures: list = []
+        table: _SweepTable | None = None
+        stopped: str | None = None  # why the sweep stopped before its end (its table is then closed)
         try:
             # What each case ran, so that a case's full result can be recomputed when it is asked for.
             write_json_atomic({"schema": SWEEP_CASES_SCHEMA, "cases": [c["case"] for c in cases]},
                               directory / SWEEP_CASES_FILE)
+            # The table, every row pending: readable (and kept up to date) while the sweep runs.
+            table = _SweepTable(self.result_file(job_id), list(sweep.grid) + (["seed"] if sweep.seeds else []),
+                                cases)
+            table.write()
             # Modes once per distinct bridge, into the shared disk cache, before the cases fan out
             # (on a worker: an eigen-solve does not belong in the web process).
             if self.runner.shares_disk:
@@ -613,32 +725,43 @@ class JobService:
                 for fut in warm:
                     self._outcome(fut)  # a bridge that cannot be built fails its cases, each saying why
             if store.status(job_id) != "running":
+                stopped = "the sweep was dismissed before this case finished"
                 return
             attachments = {}
             for c in cases:
                 attachments.update(self._attachments(c["case"]) or {})
             sweep_run = _SweepRun(self, job_id, cases, attachments, keep, futures)
             chunks = sweep_chunks(len(cases), self.runner.workers)
-            submitted = [sweep_run.submit(chunk, report=True) for chunk in chunks]
+            for chunk in chunks:
+                sweep_run.submit(chunk, report=True)
             with self._lock:
                 self._futures[job_id] = futures  # (retries join this list: a cancel reaches them too)
-            rows = [None] * len(cases)
-            for chunk, fut in zip(chunks, submitted):
+            while sweep_run.outstanding:
+                ended = sweep_run.next_done(table.wait_s())
+                if ended is None:  # rows finished since the last write are due on disk
+                    table.write()
+                    continue
+                chunk, fut = ended
                 outcomes = sweep_run.outcomes(chunk, fut)
                 if outcomes is None:
-                    return  # dismissed
+                    stopped = "the sweep was dismissed before this case finished"
+                    return
+                if outcomes is sweep_run.RETRY:
+                    continue
                 for i, (value, exc) in zip(chunk, outcomes):
                     row = {"index": i, "values": cases[i]["values"]}
                     if exc is None:
-                        rows[i] = {**row, "status": "successful", **value["summary"],
-                                   "result": f"/api/jobs/{job_id}/cases/{i}"}
+                        table.put(i, {**row, "status": "successful", **value["summary"],
+                                      "result": f"/api/jobs/{job_id}/cases/{i}"})
                     else:
-                        rows[i] = {**row, "status": "failed", "error": _error_text(exc, self.redact)}
+                        table.put(i, {**row, "status": "failed", "error": _error_text(exc, self.redact)})
                 if not sweep_run.progress.finished(chunk):
+                    stopped = "the sweep was dismissed before this case finished"
                     return
-            table = {"schema": SWEEP_SCHEMA, "parameters": list(sweep.grid) + (["seed"] if sweep.seeds else []),
-                     "n_cases": len(cases), "rows": rows}
-            write_json_atomic(table, directory / "result.json")
+                if table.wait_s() == 0.0:
+                    table.write()
+            table.write()  # complete
+            rows = table.rows
             failed = [r for r in rows if r["status"] == "failed"]
             summary = {"n_cases": len(cases), "failed": len(failed)}
             message = f"{len(cases) - len(failed)}/{len(cases)} cases successful"
@@ -651,13 +774,28 @@ class JobService:
                 store.finish(job_id, "successful", message, summary=summary)
         except Exception as exc:  # noqa: BLE001
             log.exception("sweep %s failed", job_id)
-            store.finish(job_id, "failed", "failed", error=_error_text(exc, self.redact))
+            error = _error_text(exc, self.redact)
+            stopped = f"the sweep failed before this case finished: {error}"
+            self._close_table(job_id, table, stopped)
+            stopped = None
+            store.finish(job_id, "failed", "failed", error=error)
         finally:
             for fut in list(futures):
                 if not fut.done():
                     self.runner.cancel(fut)
             with self._lock:
                 self._futures.pop(job_id, None)
+            if stopped is not None:
+                self._close_table(job_id, table, stopped)
+
+    def _close_table(self, job_id: str, table: _SweepTable | None, reason: str) -> None:
+        """A sweep that stops early keeps the rows it finished (unless the job is gone: deleted)."""
+        if table is None or self.store.status(job_id) is None:
+            return
+        try:
+            table.close(reason)
+        except OSError as exc:
+            log.warning("sweep %s: could not write its table: %s", job_id, exc)
 
     def case_result(self, job_id: str, index: int) -> Path:
         """The result file (JSON; the NPZ and the record views beside it) of one finished case of a sweep.
@@ -667,24 +805,44 @@ class JobService:
         the same case with the same seeds, so it reproduces the sweep's numbers; it is checked
         against the sweep's row, and refused if the engine now gives different numbers.
 
+        A case of a running sweep can be opened as soon as its row is in the sweep's table.
+
         Raises
         ------
         KeyError
-            The sweep has no successful case ``index`` (or has not finished).
+            The sweep has no case ``index`` (or no table yet).
+        CasePending
+            The sweep is running and case ``index`` has not finished yet.
+        CaseUnavailable
+            Case ``index`` failed, or was not run (the sweep stopped before it).
         CaseResultChanged
             The case's summary now differs from the sweep's row (the engine changed since).
         ServiceUnavailable
             The worker died, or the run took longer than ``modal_timeout_s``.
         """
         path = self.case_result_file(job_id, index)
-        if path.is_file():
+        if path.is_file():  # (kept: written by its worker once the case had finished)
             return path
         directory = self.job_dir(job_id)
         try:
-            row = json.loads(self.result_file(job_id).read_text())["rows"][index]
+            table = json.loads(self.result_file(job_id).read_text())
+            row = table["rows"][index]
         except (OSError, ValueError, KeyError, IndexError, TypeError):
             raise KeyError(index) from None
-        if index < 0 or row.get("status") != "successful":
+        if index < 0:
+            raise KeyError(index)
+        status = row.get("status")
+        if status == "pending":
+            if self.store.status(job_id) in ("accepted", "running"):
+                raise CasePending(f"case {index} of sweep {job_id} has not finished yet ({table.get('n_done')} of "
+                                  f"{table.get('n_cases')} cases done); ask again once its row in the sweep's "
+                                  "table is no longer pending")
+            raise CaseUnavailable(f"case {index} of sweep {job_id} was not run: the sweep stopped before it")
+        if status == "not_run":
+            raise CaseUnavailable(f"case {index} of sweep {job_id} was not run: {row.get('reason')}")
+        if status == "failed":
+            raise CaseUnavailable(f"case {index} of sweep {job_id} failed: {row.get('error')}")
+        if status != "successful":
             raise KeyError(index)
         with self._lock:
             lock = self._case_locks.setdefault((job_id, index), threading.Lock())

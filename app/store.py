@@ -253,20 +253,22 @@ class JobStore:
         except sa.exc.OperationalError:  # busy: the next upkeep round tries again
             pass
 
-    def interrupt_unfinished(self) -> int:
+    def interrupt_unfinished(self) -> list[str]:
         """At start-up: jobs whose service process has died cannot finish; mark them failed.
 
-        Jobs of other live service processes sharing this database are left alone.
+        Jobs of other live service processes sharing this database are left alone. Returns the ids
+        of the jobs marked.
         """
         with self.engine.connect() as conn:
             rows = conn.execute(sa.select(jobs.c.id, jobs.c.owner).where(
                 jobs.c.status.in_(("accepted", "running")))).all()
         dead = [r.id for r in rows if r.owner != self.owner and not _alive(r.owner)]
         if not dead:
-            return 0
+            return []
         with self.engine.begin() as conn:
-            return conn.execute(
+            marked = conn.execute(
                 jobs.update().where(jobs.c.id.in_(dead)).where(jobs.c.status.in_(("accepted", "running"))).values(
                     status="failed", message="interrupted by a restart of the service",
                     error="the service restarted before this job finished; resubmit it", finished_at=_now())
-            ).rowcount
+                .returning(jobs.c.id)).scalars().all()
+        return list(marked)

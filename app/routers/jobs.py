@@ -10,7 +10,7 @@ from ..api_models import CASE_RESULT, CONFLICT, CREATED, ERRORS, NOT_FOUND, Job,
 from ..deps import ServiceDep
 from core import csv_rows, read_npz
 from ..schemas import CaseSchema, StudyRequestSchema, SweepSchema
-from ..service import CaseResultChanged
+from ..service import CasePending, CaseResultChanged, CaseUnavailable
 from ..store import STATUSES
 from . import FieldLocRoute
 
@@ -99,15 +99,33 @@ def get_job(job_id: str, service: ServiceDep) -> Job:
     return Job.of(_job(service, job_id))
 
 
+SWEEP_TABLE = (
+    "A sweep's result is its table (`axleload.sweep/1`): one row per case, `complete` (every case has "
+    "its final row) and `n_done` (cases finished). The table is readable as soon as the sweep runs and "
+    "is kept up to date as its cases finish (rewritten atomically, about once a second at most): rows "
+    "not finished yet are `\"status\": \"pending\"`. A table that may still change (`complete: false`, "
+    "or the sweep still running) is sent with `Cache-Control: no-cache` (revalidate every time; its ETag "
+    "changes with each rewrite); a finished sweep's table, never again. A sweep that stops early "
+    "(dismissed, failed, interrupted by a restart) keeps the rows it finished; the others become "
+    "`not_run`, with a `reason`. A successful case opens at `/api/jobs/{id}/cases/{index}` (its row's "
+    "`result`) while the others still run.")
+
+
 @router.get("/jobs/{job_id}/result", summary="The result: JSON (default), CSV (one row per step) or NPZ",
-            response_class=Response, responses=RESULT_RESPONSES, operation_id="get_result")
+            response_class=Response, responses=RESULT_RESPONSES, operation_id="get_result",
+            description=SWEEP_TABLE)
 def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", "npz"] = "json"):
     job = _job(service, job_id)
     if job.kind == "sweep":
         if format != "json":
             raise _format_error("a sweep's result is a table (JSON); fetch each case's result for CSV or NPZ")
-        if job.summary is not None:  # its table, also when some cases failed
-            return _result_response(service.result_file(job_id), None, format, "")
+        table = service.result_file(job_id)
+        if table.is_file():  # its table: partial while it runs, kept when some cases failed or it stopped
+            response = _result_response(table, None, format, "")
+            if job.status not in ("successful", "failed"):
+                # Running (or dismissed, its unfinished rows being closed): it may change on the next read.
+                response.headers["Cache-Control"] = "no-cache"
+            return response
     if job.status != "successful":
         raise HTTPException(409, f"job {job_id} is {job.status}; its result is not available"
                             + (f": {job.error}" if job.error else ""))
@@ -121,7 +139,10 @@ def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", 
             responses={**RESULT_RESPONSES, **CASE_RESULT}, operation_id="get_case_result",
             description="A sweep keeps each case's summary (its table row); unless it ran with "
                         "`case_results: \"stored\"`, a case's full result is recomputed (same case, same seeds, "
-                        "checked against its row) the first time it is fetched, and kept.")
+                        "checked against its row) the first time it is fetched, and kept. A case opens as "
+                        "soon as its row is in the table, while the sweep's other cases still run; a case of "
+                        "a running sweep that has not finished yet is a 409 (ask again later), a case that "
+                        "failed or was not run (the sweep stopped before it) a 404 saying so.")
 def get_case_result(job_id: str, index: int, service: ServiceDep,
                     format: Literal["json", "csv", "npz"] = "json"):
     case_file(service, job_id, index)
@@ -138,8 +159,12 @@ def case_file(service, job_id: str, index: int):
         if not 0 <= index < 100_000:
             raise KeyError(index)
         return service.case_result(job_id, index)
+    except CasePending as exc:
+        raise HTTPException(409, str(exc)) from None
+    except CaseUnavailable as exc:
+        raise HTTPException(404, str(exc)) from None
     except KeyError:
-        raise HTTPException(404, f"sweep {job_id} has no finished case {index}") from None
+        raise HTTPException(404, f"sweep {job_id} has no case {index}") from None
     except CaseResultChanged as exc:
         raise HTTPException(409, str(exc)) from None
 

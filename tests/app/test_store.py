@@ -11,7 +11,7 @@ def test_start_up_fails_only_jobs_whose_service_is_gone(tmp_path):
     gone.dispose()  # its service stopped: its job can never finish
     newcomer = JobStore(url)
     try:
-        assert newcomer.interrupt_unfinished() == 1
+        assert newcomer.interrupt_unfinished() == [orphan.id]
         assert newcomer.get(orphan.id).status == "failed"
         assert newcomer.get(mine.id).status == "running"  # another live service's job is left alone
     finally:
