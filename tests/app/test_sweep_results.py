@@ -216,3 +216,132 @@ def test_a_chunk_reports_progress_at_most_every_interval_and_its_end(small_case,
     assert [kind for kind, _ in value["outcomes"]] == ["ok"] * 12
     assert reports[0] == 0.0 and reports[-1] == 1.0 and reports == sorted(reports)
     assert len(reports) <= 2 + elapsed / tasks.SWEEP_REPORT_S
+
+
+# -- a running sweep's table --------------------------------------------------------------------
+# Eight cases on one worker go as four chunks of two, in order. The worker is stopped (SIGSTOP) once
+# it has taken the third chunk: cases 0-3 are then finished and 4-7 cannot finish until it is
+# continued, however loaded the machine is. Opening a case recomputes it on the plot worker, a
+# process of its own, which the stopped one does not hold up.
+LIVE_SPEEDS = [6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0]
+
+
+def _stopped_sweep(client, base, **extra):
+    """Submit the eight-case sweep, stop its worker in the third chunk; (job id, worker pid)."""
+    assert [list(c) for c in sweep_chunks(len(LIVE_SPEEDS), 1)] == [[0, 1], [2, 3], [4, 5], [6, 7]]
+    resp = client.post("/api/sweeps", json={"base": base, "grid": {"vehicles.0.speed": LIVE_SPEEDS}, **extra})
+    assert resp.status_code == 201, resp.text
+    job = resp.json()["id"]
+    pid = _pid_of(client.app.state.service, job, 2)
+    os.kill(pid, signal.SIGSTOP)
+    return job, pid
+
+
+def _table_when(client, job, until, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while True:
+        resp = client.get(f"/api/jobs/{job}/result")
+        if resp.status_code == 200 and until(resp.json()):
+            return resp
+        assert time.monotonic() < deadline, f"sweep {job}'s table never got there: {resp.status_code} {resp.text[:300]}"
+        time.sleep(0.05)
+
+
+def test_a_running_sweeps_table_shows_its_finished_cases_and_one_opens_before_the_end(api, small_case, wait_job):
+    with api(executor="process", max_workers=1) as client:
+        job, pid = _stopped_sweep(client, small_case())
+        try:
+            resp = _table_when(client, job, lambda t: t["n_done"] == 4)
+            partial = resp.json()
+            assert resp.headers["cache-control"] == "no-cache"  # it changes: never kept by a cache
+            assert partial["complete"] is False and partial["n_cases"] == 8
+            assert [r["status"] for r in partial["rows"]] == ["successful"] * 4 + ["pending"] * 4
+            assert [r["index"] for r in partial["rows"]] == list(range(8))
+            assert [r["values"]["vehicles.0.speed"] for r in partial["rows"]] == LIVE_SPEEDS
+            assert all("axles" not in r for r in partial["rows"][4:])
+            assert client.get(f"/api/jobs/{job}").json()["status"] == "running"
+
+            # A finished case opens (recomputed, checked against its row) while the sweep runs.
+            row = partial["rows"][1]
+            case = client.get(row["result"])
+            assert case.status_code == 200, case.text
+            opened = case.json()
+            assert opened["schema"] == "axleload.result/1"
+            assert [a["error_percent"] for a in opened["axles"]] == [a["error_percent"] for a in row["axles"]]
+            assert client.get(f"/api/jobs/{job}/cases/1/views").status_code == 200
+
+            # A case not finished yet: a 409 that says so (also for its record views).
+            pending = client.get(f"/api/jobs/{job}/cases/5")
+            assert pending.status_code == 409, pending.text
+            assert "has not finished yet (4 of 8 cases done)" in pending.json()["detail"]
+            assert pending.headers["cache-control"] == "no-store"
+            assert client.get(f"/api/jobs/{job}/cases/5/views").status_code == 409
+            assert client.get(f"/api/jobs/{job}/cases/8").status_code == 404
+            assert client.get(f"/api/jobs/{job}").json()["status"] == "running"  # all that while
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        done = wait_job(client, job, timeout=120)
+        assert done["status"] == "successful", done
+        resp = client.get(f"/api/jobs/{job}/result")
+        table = resp.json()
+        assert table["complete"] is True and table["n_done"] == 8
+        assert resp.headers["cache-control"] == "private, max-age=3600"  # final: it never changes again
+        assert [r["status"] for r in table["rows"]] == ["successful"] * 8
+        assert table["rows"][:4] == partial["rows"][:4]  # the rows seen early are the final ones
+        assert client.get(f"/api/jobs/{job}/cases/1").json() == opened
+        assert client.get(f"/api/jobs/{job}/cases/5").status_code == 200
+
+
+def test_a_dismissed_sweep_keeps_the_rows_it_finished(api, small_case, wait_job, tmp_path):
+    with api(executor="process", max_workers=1) as client:
+        job, pid = _stopped_sweep(client, small_case(), case_results="stored")
+        try:
+            partial = _table_when(client, job, lambda t: t["n_done"] == 4).json()
+            kept = client.get(f"/api/jobs/{job}/cases/2")
+            assert kept.status_code == 200, kept.text
+            resp = client.delete(f"/api/jobs/{job}")  # its stopped worker is killed (SIGKILL)
+            assert resp.status_code == 200 and resp.json()["status"] == "dismissed"
+        finally:
+            if os.path.exists(f"/proc/{pid}"):
+                os.kill(pid, signal.SIGCONT)
+        resp = _table_when(client, job, lambda t: all(r["status"] != "pending" for r in t["rows"]))
+        table = resp.json()
+        assert resp.headers["cache-control"] == "no-cache"
+        assert table["complete"] is False and table["n_done"] == 4
+        assert table["rows"][:4] == partial["rows"][:4]
+        assert [r["status"] for r in table["rows"][4:]] == ["not_run"] * 4
+        assert all(r["reason"] == "the sweep was dismissed before this case finished" for r in table["rows"][4:])
+        assert client.get(f"/api/jobs/{job}").json()["status"] == "dismissed"
+        assert client.get(f"/api/jobs/{job}/cases/2").json() == kept.json()
+        gone = client.get(f"/api/jobs/{job}/cases/7")
+        assert gone.status_code == 404
+        assert gone.json()["detail"] == f"case 7 of sweep {job} was not run: the sweep was dismissed before this case finished"
+        # Deleting it now removes the table with the rest.
+        assert client.delete(f"/api/jobs/{job}").status_code == 204
+        assert not (tmp_path / "jobs" / job).exists()
+
+
+def test_a_sweep_interrupted_by_a_restart_keeps_its_rows_and_says_why_the_others_did_not_run(api, tmp_path):
+    """The table a service left behind when it died: at the next start its pending rows are closed."""
+    from app.service import SWEEP_SCHEMA
+    from app.store import JobStore
+
+    store = JobStore(f"sqlite:///{(tmp_path / 'axleload.db').resolve()}")
+    job = store.create("sweep", {"sweep": {"grid": {"vehicles.0.speed": [5.0, 6.0]}}, "n_cases": 2})
+    assert store.mark_running(job.id)
+    table = {"schema": SWEEP_SCHEMA, "parameters": ["vehicles.0.speed"], "n_cases": 2, "complete": False,
+             "n_done": 1, "rows": [{"index": 0, "values": {"vehicles.0.speed": 5.0}, "status": "failed",
+                                    "error": "wheels leave the deck"},
+                                   {"index": 1, "values": {"vehicles.0.speed": 6.0}, "status": "pending"}]}
+    (tmp_path / "jobs" / job.id).mkdir(parents=True)
+    (tmp_path / "jobs" / job.id / "result.json").write_text(json.dumps(table))
+    store.dispose()  # its service is gone
+    with api() as client:
+        assert client.get(f"/api/jobs/{job.id}").json()["status"] == "failed"
+        rows = client.get(f"/api/jobs/{job.id}/result").json()["rows"]
+        assert rows[0] == table["rows"][0]
+        assert rows[1] == {"index": 1, "values": {"vehicles.0.speed": 6.0}, "status": "not_run",
+                           "reason": "the service restarted before this case finished"}
+        assert client.get(f"/api/jobs/{job.id}/cases/0").json()["detail"] == \
+            f"case 0 of sweep {job.id} failed: wheels leave the deck"
+        assert client.get(f"/api/jobs/{job.id}/cases/1").status_code == 404
