@@ -700,21 +700,25 @@ class JobService:
 
     def _run_sweep(self, job_id: str, sweep: SweepSchema, cases: list[dict]) -> None:
         store = self.store
-        if not store.mark_running(job_id):
-            return
         directory = self.job_dir(job_id)
         keep = sweep.case_results == "stored"
         futures: list = []
         table: _SweepTable | None = None
         stopped: str | None = None  # why the sweep stopped before its end (its table is then closed)
         try:
+            if store.status(job_id) != "accepted":
+                return  # dismissed (or deleted) before it started
             # What each case ran, so that a case's full result can be recomputed when it is asked for.
             write_json_atomic({"schema": SWEEP_CASES_SCHEMA, "cases": [c["case"] for c in cases]},
                               directory / SWEEP_CASES_FILE)
-            # The table, every row pending: readable (and kept up to date) while the sweep runs.
+            # The table, every row pending, before the sweep is marked running: a running sweep
+            # always has its table to read (kept up to date as it goes on).
             table = _SweepTable(self.result_file(job_id), list(sweep.grid) + (["seed"] if sweep.seeds else []),
                                 cases)
             table.write()
+            if not store.mark_running(job_id):
+                stopped = "the sweep was dismissed before it started"
+                return
             # Modes once per distinct bridge, into the shared disk cache, before the cases fan out
             # (on a worker: an eigen-solve does not belong in the web process).
             if self.runner.shares_disk:

@@ -164,7 +164,8 @@ export class JobsPanel {
   row(job) {
     const unfinished = !FINISHED.includes(job.status);
     const pct = Math.round(Number(job.progress) || 0);
-    const canOpen = job.status === "successful";
+    // A sweep opens from its start: its table fills in as its cases finish, and keeps what it did.
+    const canOpen = job.status === "successful" || (job.kind === "sweep" && job.status !== "accepted");
     const detail = job.status === "failed" ? job.error || job.message : job.message;
     const comparable = canOpen && (job.kind === "simulate" || job.kind === "identify");
     const what = h("td", {class: "job-what", testid: "job-desc"}, job.kind);
@@ -186,7 +187,8 @@ export class JobsPanel {
       h("td", {class: "actions"},
         VIEWED.includes(job.kind) || !canOpen
           ? h("button", {type: "button", class: "small", disabled: !canOpen, testid: "job-open",
-                         title: job.kind === "sweep" ? "Show the sweep's table and chart, and load its base case"
+                         title: job.kind === "sweep" ? "Show the sweep's table and chart (the cases done so far while it runs), "
+                           + "and load its base case"
                            : job.kind === "table2" ? "Show the reproduced Table 2"
                              : job.kind === "calibrate" ? "Show the factors found (the case stays in the form)"
                              : job.kind === "study" ? "Show the study's COST 323 table and histogram"

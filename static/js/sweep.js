@@ -1,6 +1,8 @@
 // Sweeps: one parameter of the current case over a list of values (optionally × Monte-Carlo seeds),
 // submitted as one job (POST /api/sweeps); its table (axleload.sweep/1) and a chart of the error
-// against the swept value; any case opens in the results view.
+// against the swept value; any finished case opens in the results view. While a sweep runs, its
+// table is fetched again as its cases finish (no more often than the jobs panel refreshes), the
+// rows not done yet marked pending.
 import {api, FINISHED, resultUrl} from "./api.js";
 import {drawSweepChart, purge} from "./charts.js";
 import {RunStatus} from "./jobs.js";
@@ -82,6 +84,9 @@ export function parseValues(text, type) {
   }
   return {values};
 }
+
+/** Shortest interval between two fetches of a running sweep's table (ms): the jobs panel's refresh. */
+export const TABLE_POLL_MS = 1500;
 
 const showValue = (v) => (typeof v === "number" ? tidy(v) : v === null || v === undefined ? "—" : String(v));
 const axleKey = (a) => `${a.vehicle}:${a.axle}`;
@@ -309,12 +314,47 @@ export class SweepPanel {
       return;
     }
     this.button.disabled = !this.case;
-    this.clear("The sweep is running; its table and chart appear here when every case has finished.");
+    this.clear("The sweep is running; its rows appear here as its cases finish.");
     this.hooks.onSubmitted?.(job);
-    const finished = await this.status.watch(job);
+    const finished = await this.follow(job, body);
     this.hooks.onFinished?.(finished || job);
-    if (finished?.status === "successful") await this.open(finished, body);
-    else if (finished) this.clear(`Sweep ${job.id.slice(0, 8)} ${finished.status}: no table.`);
+  }
+
+  /**
+   * Watch a running sweep: its progress, and its table as rows arrive (fetched at most every
+   * TABLE_POLL_MS; the server rewrites it about once a second, and an unchanged one costs a 304);
+   * at the end its final table. The sweep's record once it finished, or null when another watch
+   * took over.
+   */
+  async follow(job, sweep) {
+    let fetched = -Infinity;
+    let fetching = false;
+    const refresh = async (record) => {
+      // (its table exists once it runs)
+      if (fetching || record.status !== "running" || performance.now() - fetched < TABLE_POLL_MS) return;
+      fetching = true;
+      fetched = performance.now();
+      try {
+        const table = await api.result(job.id);
+        const same = this.isShowing(job.id) && this.table?.n_done === table.n_done;  // (no new row: leave it be)
+        // (the watch may have ended, or another sweep been opened, while this was in flight)
+        if (!same && this.status.bar.dataset.jobId === job.id && !FINISHED.includes(this.status.bar.dataset.status)) {
+          this.show(record, table, sweep);
+        }
+      } finally {
+        fetching = false;
+      }
+    };
+    const onUpdate = (record) => { refresh(record).catch((err) => this.showTableError(job, err)); };
+    onUpdate(job);
+    const finished = await this.status.watch(job, onUpdate);
+    if (!finished) return null;
+    await this.open(finished, sweep);
+    return finished;
+  }
+
+  showTableError(job, err) {
+    this.status.showError(`Could not fetch the table of sweep ${job.id.slice(0, 8)}: ${err.message}`);
   }
 
   // ---------------------------------------------------------------------------------------------
@@ -326,39 +366,60 @@ export class SweepPanel {
     this.view.replaceChildren(h("p", {class: "hint", testid: "sweep-empty"}, message));
   }
 
-  /** Show a finished sweep: fetch its record and table (the sweep body is for the caption). */
+  /** Show a sweep: fetch its record and table (the sweep body is for the caption); a running one is
+   * followed as it goes on. */
   async open(job, sweep) {
     // Opening another sweep ends the watch of the running one (the jobs panel still follows it).
     if (this.status.bar.dataset.jobId !== job.id) this.status.stop();
+    let record;
     try {
-      const [record, table] = await Promise.all([api.job(job.id), api.result(job.id)]);
+      record = await api.job(job.id);
+      if (!FINISHED.includes(record.status)) {
+        this.status.set(record);
+        if (!this.isShowing(job.id)) this.clear("The sweep is running; its rows appear here as its cases finish.");
+        this.follow(record, sweep);  // (not awaited: it lasts as long as the sweep)
+        return record;
+      }
+      const table = await api.result(job.id);
       this.status.set(record);
       this.show(record, table, sweep);
     } catch (err) {
       this.clear(`Could not open sweep ${job.id.slice(0, 8)}: ${err.message}`);
     }
+    return record;
   }
 
   show(job, table, sweep) {
+    const again = this.job?.id === job.id;  // a running sweep's newer table: keep the open case marked
     for (const div of this.view.querySelectorAll(".plot")) purge(div);
     this.job = job;
     this.table = table;
-    this.sweep = sweep || null;
-    this.openIndex = null;
+    this.sweep = sweep || (again ? this.sweep : null);
+    if (!again) this.openIndex = null;
     this.view.replaceChildren(this.header(job, table), this.chartSection(table), this.tableSection(job, table));
     this.drawChart();
+    if (this.openIndex !== null) this.markOpen(this.openIndex);
   }
 
   header(job, table) {
     const rows = table.rows || [];
-    const failed = rows.filter((r) => r.status !== "successful").length;
+    const count = (status) => rows.filter((r) => r.status === status).length;
+    const ok = count("successful");
+    const failed = count("failed");
+    const pending = count("pending");
+    const notRun = count("not_run");
     const params = (table.parameters || []).map((p) => (p === "seed" ? "seed" : titleOf(describeParameter(p))));
     const seeds = this.sweep?.seeds?.length;
+    const counts = [`${ok} successful`, failed ? `${failed} failed` : null, pending ? `${pending} pending` : null,
+                    notRun ? `${notRun} not run` : null].filter(Boolean).join(", ");
     return h("div", {class: "results-head"},
       h("div", {},
         h("h3", {testid: "sweep-job"}, `Sweep ${job.id.slice(0, 8)} · ${table.n_cases ?? rows.length} cases`),
-        h("p", {class: "meta"}, `over ${params.join(" × ")}`, seeds ? ` (${seeds} seeds per value)` : "",
-          ` · ${rows.length - failed} successful${failed ? `, ${failed} failed` : ""}`,
+        h("p", {class: "meta", testid: "sweep-counts"}, `over ${params.join(" × ")}`,
+          seeds ? ` (${seeds} seeds per value)` : "", ` · ${counts}`,
+          table.complete === false && !FINISHED.includes(job.status)
+            ? ` · running: ${table.n_done ?? ok + failed} of ${table.n_cases ?? rows.length} done, the table fills in as cases finish`
+            : "",
           job.finished ? ` · finished ${formatTime(job.finished)}` : "")),
       h("div", {class: "downloads"},
         h("a", {class: "button small ghost", href: resultUrl(job.id), target: "_blank", rel: "noopener",
@@ -389,10 +450,17 @@ export class SweepPanel {
     const m = METRICS[this.metric];
     const {series, xParam, categorical} = sweepSeries(this.table, m.key);
     const note = this.view.querySelector('[data-testid="sweep-chart-note"]');
-    const failed = (this.table.rows || []).filter((r) => r.status !== "successful").length;
+    const rows = this.table.rows || [];
+    const failed = rows.filter((r) => r.status === "failed").length;
+    const unfinished = rows.filter((r) => r.status === "pending" || r.status === "not_run").length;
     const notes = [];
-    if (!series.length) notes.push("Nothing to plot: no case has an identification error (no identification block?).");
+    if (!series.length) {
+      notes.push(rows.some((r) => r.status === "successful")
+        ? "Nothing to plot: no case has an identification error (no identification block?)."
+        : "Nothing to plot yet: no case has finished.");
+    }
     if (failed) notes.push(`${failed} failed case${failed === 1 ? " is" : "s are"} left out.`);
+    if (unfinished) notes.push(`${unfinished} case${unfinished === 1 ? "" : "s"} not finished ${unfinished === 1 ? "is" : "are"} left out.`);
     note.hidden = !notes.length;
     note.textContent = notes.join(" ");
     drawSweepChart(div, series, {xTitle: xParam ? titleOf(describeParameter(xParam)) : "", yTitle: m.title,
@@ -429,13 +497,19 @@ export class SweepPanel {
             h("td", {class: "num", testid: "sweep-static-weight"},
               typeof x.static_weight === "number" ? fmt(x.static_weight / 1000) : "—")];
         })
-        : [h("td", {colspan: Math.max(axles.length * perAxle, 1), class: "error sweep-row-error"},
-          row.error || "failed")];
+        : row.status === "pending"
+          ? [h("td", {colspan: Math.max(axles.length * perAxle, 1), class: "hint sweep-row-pending"},
+            "not finished yet")]
+          : row.status === "not_run"
+            ? [h("td", {colspan: Math.max(axles.length * perAxle, 1), class: "hint sweep-row-pending"},
+              `not run: ${row.reason || "the sweep stopped before it"}`)]
+            : [h("td", {colspan: Math.max(axles.length * perAxle, 1), class: "error sweep-row-error"},
+              row.error || "failed")];
       return h("tr", {testid: "sweep-row", "data-index": row.index, "data-status": row.status},
         h("th", {scope: "row", class: "num"}, String(row.index)),
         params.map((p) => h("td", {class: typeof row.values?.[p] === "number" ? "num" : null},
           showValue(row.values?.[p]))),
-        h("td", {}, h("span", {class: `badge ${row.status}`}, row.status)),
+        h("td", {}, h("span", {class: `badge ${row.status}`}, row.status === "not_run" ? "not run" : row.status)),
         cells,
         h("td", {class: "actions"},
           h("button", {type: "button", class: "small", testid: "sweep-open-case", disabled: !ok,

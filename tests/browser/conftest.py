@@ -11,6 +11,7 @@ import re
 import socket
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import urlparse
 
@@ -44,9 +45,24 @@ def data_dir(tmp_path_factory) -> Path:
 def server(data_dir):
     """The app on a free port, in a background thread; yields its base URL."""
     settings = Settings(data_dir=data_dir, executor="inline")
+    with _serve(create_app(settings)) as (base, _):
+        yield base
+
+
+@pytest.fixture
+def process_server(tmp_path):
+    """Another app, whose jobs run on a pool of one spawned worker process (a test may stop it with
+    SIGSTOP to hold a sweep at a known point); yields its base URL and the app."""
+    app = create_app(Settings(data_dir=tmp_path, executor="process", max_workers=1))
+    with _serve(app) as served:
+        yield served
+
+
+@contextmanager
+def _serve(app):
+    """Serve ``app`` on a free port in a background thread: (its base URL, the app) until the end."""
     port = _free_port()
-    config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=port, log_level="warning",
-                            lifespan="on")
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", lifespan="on")
     srv = uvicorn.Server(config)
     thread = threading.Thread(target=srv.run, name="uvicorn", daemon=True)
     thread.start()
@@ -61,9 +77,11 @@ def server(data_dir):
         if not thread.is_alive() or time.monotonic() > deadline:
             pytest.fail("the app did not answer /api/health within 30 s")
         time.sleep(0.05)
-    yield base
-    srv.should_exit = True
-    thread.join(timeout=10)
+    try:
+        yield base, app
+    finally:
+        srv.should_exit = True
+        thread.join(timeout=10)
 
 
 @pytest.fixture(scope="session")
@@ -183,17 +201,31 @@ def browser_context(browser):
         context.close()
 
 
-@pytest.fixture
-def dashboard(browser_context, server):
-    """A fresh page on the dashboard; checks its requests and console errors afterwards."""
+@contextmanager
+def _dashboard_on(browser_context, base: str):
     page = browser_context.new_page()
     page.set_default_timeout(15_000)
-    board = Dashboard(page, server)
+    board = Dashboard(page, base)
     try:
         yield board.open()
         board.check_clean()
     finally:
         page.close()
+
+
+@pytest.fixture
+def dashboard(browser_context, server):
+    """A fresh page on the dashboard; checks its requests and console errors afterwards."""
+    with _dashboard_on(browser_context, server) as board:
+        yield board
+
+
+@pytest.fixture
+def process_dashboard(browser_context, process_server):
+    """A fresh page on :func:`process_server`'s dashboard (checked the same way), and that app."""
+    base, app = process_server
+    with _dashboard_on(browser_context, base) as board:
+        yield board, app
 
 
 @pytest.fixture(scope="session")

@@ -2,8 +2,12 @@
 form, a sweep's progress, table and chart, one case of it in the results view, and the API's refusals."""
 from __future__ import annotations
 
+import os
+import signal
+import time
 from urllib.parse import urlparse
 
+import httpx
 import pytest
 
 SMALL = {"mesh": {"nx": 12, "ny": 8}, "n_modes": 8}
@@ -183,3 +187,85 @@ def test_bad_sweep_value_shows_the_api_message(dashboard, client):
     assert sweep_posts(dashboard) == 1
     assert client.get("/api/jobs").json()["total"] == total
     assert el("sweep-run-card").is_hidden()
+
+
+def _sweep_worker(service, job_id: str, position: int, timeout: float = 60.0) -> int:
+    """The pid of the worker process running the sweep's ``position``-th task, once it runs it."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        futures = service._futures.get(job_id) or []
+        if len(futures) > position and (pid := service.runner.worker_pid(futures[position])) is not None:
+            return pid
+        time.sleep(0.01)
+    pytest.fail(f"task {position} of sweep {job_id} never ran")
+
+
+def test_a_running_sweeps_rows_appear_and_one_opens_before_it_ends(process_dashboard, screenshots_dir):
+    """Eight cases on one worker process, as four chunks of two; the worker is stopped (SIGSTOP)
+    once it has taken the third chunk, so the page must show cases 0-3 while 4-7 are pending
+    (these crawl over the deck, about half a second each: the third chunk is caught running)."""
+    dashboard, app = process_dashboard
+    page, el = dashboard.page, dashboard.el
+    page.evaluate("performance.setResourceTimingBufferSize(5000)")  # (to time the page's requests)
+    dashboard.load_preset("baseline")
+    dashboard.shrink_bridge()
+    el("sweep-param").select_option("vehicles.0.speed")
+    el("sweep-values").fill("6, 7, 8, 9, 0.15, 0.16, 0.17, 0.18")
+    el("sweep-run").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=sweep-progress]').dataset.jobId")
+    sweep = el("sweep-progress").get_attribute("data-job-id")
+    pid = _sweep_worker(app.state.service, sweep, 2)  # (it runs cases 4 and 5 for about a second)
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        page.wait_for_function(
+            """() => { const rows = [...document.querySelectorAll('[data-testid=sweep-row]')];
+                       return rows.filter((r) => r.dataset.status === 'successful').length === 4; }""",
+            timeout=60_000)
+        assert el("sweep-progress").get_attribute("data-status") == "running"
+        rows = el("sweep-table").get_by_test_id("sweep-row")
+        assert [rows.nth(i).get_attribute("data-status") for i in range(8)] == ["successful"] * 4 + ["pending"] * 4
+        for i in range(8):
+            assert rows.nth(i).get_by_test_id("sweep-open-case").is_enabled() == (i < 4)
+        assert "not finished yet" in rows.nth(6).inner_text() and "pending" in rows.nth(6).inner_text()
+        counts = el("sweep-counts").inner_text()
+        assert "4 successful, 4 pending" in counts and "running: 4 of 8 done" in counts
+        assert chart(dashboard, "sweep-chart")["traces"][0]["x"] == [6, 7, 8, 9]  # the finished cases only
+        assert "4 cases not finished are left out" in el("sweep-chart-note").inner_text()
+        page.evaluate("document.querySelector('[data-testid=sweep-view] table').scrollIntoView({block: 'center'})")
+        page.wait_for_timeout(300)
+        page.screenshot(path=str(screenshots_dir / "sweep-running.png"))
+
+        # Case 1 (7 m/s) opens in the results view while the others still wait.
+        rows.nth(1).get_by_test_id("sweep-open-case").click()
+        page.wait_for_function(
+            "() => document.querySelector('[data-testid=results-job]')?.textContent.includes('case 1')")
+        assert "vehicles.0.speed = 7" in el("results-sweep-case").inner_text()
+        assert {"true", "identified"} <= {t["name"] for t in dashboard.traces("force-chart-0")}
+        assert httpx.get(f"{dashboard.base}/api/jobs/{sweep}").json()["status"] == "running"
+
+        # While it runs, the page fetches the table again and again, no faster than the jobs panel
+        # refreshes (1.5 s).
+        fetches = """() => performance.getEntriesByType('resource')
+            .filter((e) => new URL(e.name).pathname.endsWith('/result')).map((e) => e.startTime)"""
+        page.wait_for_function(f"() => ({fetches})().length >= 3")
+        starts = page.evaluate(fetches)
+        gaps = [b - a for a, b in zip(starts, starts[1:])]
+        assert min(gaps) > 1450, gaps  # (ms)
+
+        # The jobs panel's Open works on the running sweep too: the same rows, still live.
+        dashboard.el("jobs-refresh").click()
+        job_row = page.locator(f"tr[data-job-id='{sweep}']")
+        page.wait_for_function(
+            "id => document.querySelector(`tr[data-job-id=\"${id}\"]`)?.dataset.status === 'running'", arg=sweep)
+        job_row.get_by_test_id("job-open").click()
+        page.wait_for_function("() => document.querySelectorAll('[data-testid=sweep-row][data-status=pending]')"
+                               ".length === 4")
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    page.wait_for_function(
+        """() => document.querySelector('[data-testid=sweep-progress]').dataset.status === 'successful'
+                 && document.querySelectorAll('[data-testid=sweep-row][data-status=successful]').length === 8""",
+        timeout=60_000)
+    assert chart(dashboard, "sweep-chart")["traces"][0]["x"] == [0.15, 0.16, 0.17, 0.18, 6, 7, 8, 9]
+    assert "pending" not in el("sweep-counts").inner_text()
+    assert "current" in el("sweep-table").get_by_test_id("sweep-row").nth(1).get_attribute("class")
