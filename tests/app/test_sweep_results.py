@@ -221,9 +221,10 @@ def test_a_chunk_reports_progress_at_most_every_interval_and_its_end(small_case,
 # -- a running sweep's table --------------------------------------------------------------------
 # Eight cases on one worker go as four chunks of two, in order. The worker is stopped (SIGSTOP) once
 # it has taken the third chunk: cases 0-3 are then finished and 4-7 cannot finish until it is
-# continued, however loaded the machine is. Opening a case recomputes it on the plot worker, a
-# process of its own, which the stopped one does not hold up.
-LIVE_SPEEDS = [6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0]
+# continued, however loaded the machine is. Cases 4-7 crawl (0.15 m/s: ~10^5 steps, about half a
+# second each), so that the third chunk runs long enough to be caught running. Opening a case
+# recomputes it on the plot worker, a process of its own, which the stopped one does not hold up.
+LIVE_SPEEDS = [6.0, 7.0, 8.0, 9.0, 0.15, 0.16, 0.17, 0.18]
 
 
 def _stopped_sweep(client, base, **extra):
