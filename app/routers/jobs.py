@@ -1,6 +1,7 @@
 """Jobs: submit a case, watch it, fetch its result (JSON, CSV, NPZ), cancel or delete it; sweeps."""
 from __future__ import annotations
 
+import os
 from typing import Literal
 
 from fastapi import APIRouter, HTTPException, Query, Response, status
@@ -94,6 +95,24 @@ def _result_response(path_json, path_npz, fmt: str, filename: str):
                              headers={"Content-Disposition": f'attachment; filename="{filename}.csv"'})
 
 
+def _sweep_table(path, final: bool) -> Response | None:
+    """A sweep's table as one atomic rewrite left it (None if it has none yet).
+
+    Read through one open file, not streamed from its path: the path may be replaced by a newer
+    table between a stat (the Content-Length) and the read. Its ETag comes from the same open file.
+    """
+    try:
+        with open(path, "rb") as fh:
+            st = os.fstat(fh.fileno())
+            data = fh.read()
+    except FileNotFoundError:
+        return None
+    headers = {"ETag": f'"{st.st_mtime_ns:x}-{st.st_size:x}"'}
+    if not final:
+        headers["Cache-Control"] = "no-cache"
+    return Response(data, media_type="application/json", headers=headers)
+
+
 @router.get("/jobs/{job_id}", response_model=Job, responses=NOT_FOUND, operation_id="get_job")
 def get_job(job_id: str, service: ServiceDep) -> Job:
     return Job.of(_job(service, job_id))
@@ -119,13 +138,11 @@ def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", 
     if job.kind == "sweep":
         if format != "json":
             raise _format_error("a sweep's result is a table (JSON); fetch each case's result for CSV or NPZ")
-        table = service.result_file(job_id)
-        if table.is_file():  # its table: partial while it runs, kept when some cases failed or it stopped
-            response = _result_response(table, None, format, "")
-            if job.status not in ("successful", "failed"):
-                # Running (or dismissed, its unfinished rows being closed): it may change on the next read.
-                response.headers["Cache-Control"] = "no-cache"
-            return response
+        # Its table: partial while it runs, kept when some cases failed or it stopped. Running (or
+        # dismissed, its unfinished rows being closed), it may change by the next read.
+        table = _sweep_table(service.result_file(job_id), final=job.status in ("successful", "failed"))
+        if table is not None:
+            return table
     if job.status != "successful":
         raise HTTPException(409, f"job {job_id} is {job.status}; its result is not available"
                             + (f": {job.error}" if job.error else ""))

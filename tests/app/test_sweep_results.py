@@ -242,8 +242,11 @@ def _table_when(client, job, until, timeout=60.0):
     deadline = time.monotonic() + timeout
     while True:
         resp = client.get(f"/api/jobs/{job}/result")
-        if resp.status_code == 200 and until(resp.json()):
-            return resp
+        if resp.status_code == 200:
+            table = resp.json()  # (never half a table, though it is rewritten as the sweep goes on)
+            assert table["n_done"] == sum(r["status"] in ("successful", "failed") for r in table["rows"])
+            if until(table):
+                return resp
         assert time.monotonic() < deadline, f"sweep {job}'s table never got there: {resp.status_code} {resp.text[:300]}"
         time.sleep(0.05)
 
@@ -255,6 +258,9 @@ def test_a_running_sweeps_table_shows_its_finished_cases_and_one_opens_before_th
             resp = _table_when(client, job, lambda t: t["n_done"] == 4)
             partial = resp.json()
             assert resp.headers["cache-control"] == "no-cache"  # it changes: never kept by a cache
+            # ... but revalidated cheaply: unchanged (the worker is stopped), it is a 304.
+            again = client.get(f"/api/jobs/{job}/result", headers={"If-None-Match": resp.headers["etag"]})
+            assert again.status_code == 304 and again.content == b""
             assert partial["complete"] is False and partial["n_cases"] == 8
             assert [r["status"] for r in partial["rows"]] == ["successful"] * 4 + ["pending"] * 4
             assert [r["index"] for r in partial["rows"]] == list(range(8))
