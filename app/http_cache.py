@@ -2,7 +2,8 @@
 
 * ``/vendor/*`` (the Plotly bundle, ~4.6 MB before compression): a day, then revalidated by ETag.
 * A finished job's result, its record views and a sweep case's result never change (job ids are
-  never reused): an hour, private.
+  never reused): an hour, private. A running sweep's table does change (its rows fill in): its
+  route sends ``no-cache`` itself, which this leaves alone.
 * Every other ``/api`` answer (job status, listings) is live: ``no-cache`` (revalidate each time).
 * The page's own files (``/``, ``/js``, ``/css``): ``no-cache`` with their ETags, so an updated
   dashboard is picked up at once while unchanged files cost a 304.
