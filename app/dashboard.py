@@ -21,6 +21,8 @@ from pydantic import ValidationError
 
 from core import write_json_atomic
 
+from .errors import InputError
+
 log = logging.getLogger(__name__)
 
 VIEWS_SCHEMA = "axleload.views/1"
@@ -171,8 +173,14 @@ def write_views(case, sim, out_dir, stem: str = "result", cache_dir=None) -> Pat
         return None
 
 
-def resolve_case(body) -> dict:
-    """``{"valid": True, "case": ...}`` with every default filled in, or ``{"valid": False, "errors": [...]}``."""
+def resolve_case(body, check=None, redact=None) -> dict:
+    """``{"valid": True, "case": ...}`` with every default filled in, or ``{"valid": False, "errors": [...]}``.
+
+    ``check(case)``, when given, raises :class:`~app.errors.InputError` for what the service would
+    refuse beyond the schema (files outside its directories or missing, a case over its size budget);
+    the case returned is the one validated, as written (its files not resolved). ``redact(text)``
+    cleans such a message as the service's 422s are.
+    """
     from .routers import with_field_locs
     from .schemas import CaseSchema
 
@@ -182,6 +190,12 @@ def resolve_case(body) -> dict:
         errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]}
                   for e in with_field_locs(exc.errors(include_url=False, include_context=False))]
         return {"valid": False, "errors": errors}
+    if check is not None:
+        try:
+            check(case)
+        except InputError as exc:
+            msg = redact(exc.message) if redact is not None else exc.message
+            return {"valid": False, "errors": [{"loc": list(exc.loc), "msg": msg, "type": "value_error"}]}
     return {"valid": True, "case": case.model_dump(mode="json")}
 
 

@@ -442,7 +442,7 @@ class JobService:
             raise InputError(f"{field}.file", f"no modes file {path.relative_to(root)} in the modes directory")
         return bridge.model_copy(update={"file": str(path)})
 
-    def _confined(self, case: CaseSchema, prefix: str = "") -> CaseSchema:
+    def _confined(self, case: CaseSchema, prefix: str = "", touch: bool = True) -> CaseSchema:
         case = case.model_copy(update={"bridge": self.confine_bridge(case.bridge, f"{prefix}bridge")})
         model = None if case.identification is None else case.identification.model
         if model is None:
@@ -460,7 +460,8 @@ class JobService:
             if not path.is_file():
                 raise InputError(f"{prefix}identification.model.file",
                                  f"no calibrated model file {path.relative_to(root)} in the models directory")
-            _touch(path)  # a model in use is kept by retention, which counts from its last use
+            if touch:
+                _touch(path)  # a model in use is kept by retention, which counts from its last use
             update["file"] = str(path)
         ident = case.identification.model_copy(update={"model": model.model_copy(update=update)})
         return case.model_copy(update={"identification": ident})
@@ -487,9 +488,13 @@ class JobService:
                              "largest part")
         return text
 
-    def check_case(self, case: CaseSchema, prefix: str = "") -> CaseSchema:
-        """A case confined and costed (raises :class:`InputError`); returns it with its file resolved."""
-        case = self._confined(case, prefix)
+    def check_case(self, case: CaseSchema, prefix: str = "", touch: bool = True) -> CaseSchema:
+        """A case confined and costed (raises :class:`InputError`); returns it with its file resolved.
+
+        ``touch=False``: only check (``POST /api/cases/resolve``): a calibrated model file it names is
+        not marked as used, which would keep it from retention.
+        """
+        case = self._confined(case, prefix, touch)
         budget.check_case(case, self.limits, prefix=prefix)
         return case
 

@@ -20,9 +20,12 @@ router = APIRouter(prefix="/api", tags=["dashboard"], route_class=FieldLocRoute,
 
 @router.post("/cases/resolve", summary="The case the server would run, defaults filled in (or why it would refuse it)",
              description="Always 200: `{valid: true, case}` or `{valid: false, errors: [{loc, msg, type}]}`, "
-                         "so a form can ask on every edit. Runs nothing.")
-def resolve(body: Annotated[dict[str, Any], Body()]) -> dict:
-    return resolve_case(body)
+                         "so a form can ask on every edit. Checks what a submission checks: the schema, the "
+                         "files a case names (in the service's modes and models directories, and there), "
+                         "and the size limits. Runs nothing, and does not count as a use of a calibrated "
+                         "model file (retention).")
+def resolve(body: Annotated[dict[str, Any], Body()], service: ServiceDep) -> dict:
+    return resolve_case(body, check=lambda case: service.check_case(case, touch=False), redact=service.redact)
 
 
 def _views(path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,38 @@ def test_resolve_fills_defaults_and_reports_errors_as_data(api, small_case):
         assert body["valid"] is False
         assert body["errors"][0]["loc"][-2:] == ["stations", 0]
         assert "off the deck" in body["errors"][0]["msg"]
+        assert client.get("/api/jobs").json()["total"] == 0  # nothing ran
+
+
+def test_resolve_refuses_what_a_submission_refuses_without_touching_a_model_file(api, small_case, tmp_path):
+    """'Before you run' checks the files a case names and the size limits, as submitting it would, and
+    naming a calibrated model file there does not count as a use of it (retention)."""
+    case = small_case()
+    case["identification"]["model"] = {"file": "bridge-2026.json"}
+    with api(max_time_steps=100_000) as client:
+        body = client.post("/api/cases/resolve", json=case).json()
+        assert body["valid"] is False
+        assert body["errors"][0]["loc"] == ["identification", "model", "file"]
+        assert "no calibrated model file bridge-2026.json" in body["errors"][0]["msg"]
+        assert client.post("/api/jobs", json=case).status_code == 422  # the submission says the same
+        model = tmp_path / "models" / "bridge-2026.json"
+        model.parent.mkdir(parents=True, exist_ok=True)
+        model.write_text("{}")
+        old = 1_700_000_000
+        os.utime(model, (old, old))
+        body = client.post("/api/cases/resolve", json=case).json()
+        assert body["valid"] is True
+        assert body["case"]["identification"]["model"]["file"] == "bridge-2026.json"  # as written, not resolved
+        assert model.stat().st_mtime == old  # asked about, not used
+        case["identification"]["model"] = {"file": "../outside.json"}
+        body = client.post("/api/cases/resolve", json=case).json()
+        assert body["valid"] is False and "inside the service's models directory" in body["errors"][0]["msg"]
+        del case["identification"]["model"]
+        case["solver"]["time_step"] = 1e-5  # far more steps than the limit
+        body = client.post("/api/cases/resolve", json=case).json()
+        assert body["valid"] is False
+        assert body["errors"][0]["loc"] == ["solver", "time_step"]
+        assert "AXLELOAD_MAX_TIME_STEPS" in body["errors"][0]["msg"]
         assert client.get("/api/jobs").json()["total"] == 0  # nothing ran
 
 
