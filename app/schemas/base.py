@@ -1,0 +1,75 @@
+"""The base class of every case-file schema class, and the value types they share."""
+from __future__ import annotations
+
+import sys
+import types
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+def _refuse_subnormal(key, value) -> None:
+    """Subnormal numbers (0 < |x| < 2.2e-308) make the engine divide into infinities: refused."""
+    values = value if isinstance(value, list) else [value]
+    for v in values[:100_000]:
+        if isinstance(v, float) and v != 0.0 and abs(v) < sys.float_info.min:
+            raise ValueError(f"{key}: {v!r} is a subnormal number; use 0 or a magnitude of at least "
+                             f"{sys.float_info.min:.4g}")
+
+
+def _json_types(annotation) -> set:
+    """The scalar Python types a field annotation admits (Literal values count as their type)."""
+    import typing
+
+    origin = typing.get_origin(annotation)
+    if origin is Annotated:
+        return _json_types(typing.get_args(annotation)[0])
+    if origin in (Union, types.UnionType):
+        return set().union(*(_json_types(a) for a in typing.get_args(annotation)))
+    if origin is Literal:
+        return {type(v) for v in typing.get_args(annotation)}
+    if annotation in (bool, int, float, str):
+        return {annotation}
+    return set()  # lists, models, anything else: not checked here
+
+
+def _kinds_text(allowed: set) -> str:
+    names = {bool: "true/false", int: "an integer", float: "a number", str: "a string"}
+    return " or ".join(names[t] for t in (int, float, str, bool) if t in allowed)
+
+
+class _Model(BaseModel):
+    """Base of every case-file schema class.
+
+    Python names end in ``Schema`` so that they never collide with the engine's classes
+    (``CaseSchema.to_core()`` is a :class:`core.Case`); the API's names (OpenAPI components, JSON
+    schema titles, validation messages) are the case file's own words without the suffix, given by
+    each class's ``__qualname__``.
+    """
+
+    # Unknown fields are refused so that a typo cannot silently fall back to a default; NaN and
+    # infinities are no numbers a case can use.
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False,
+                              model_title_generator=lambda cls: cls.__qualname__)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _plain_json(cls, data):
+        # Values as JSON types them: no true/false for a number, no "12" for 12 (pydantic would
+        # coerce both), no subnormal numbers.
+        if isinstance(data, dict):
+            for key, value in data.items():
+                _refuse_subnormal(key, value)
+                field = cls.model_fields.get(key)
+                if field is None or value is None:
+                    continue
+                allowed = _json_types(field.annotation)
+                if isinstance(value, bool) and bool not in allowed and allowed:
+                    raise ValueError(f"{key}: must be {_kinds_text(allowed)}, not true/false")
+                if isinstance(value, str) and str not in allowed and allowed & {int, float}:
+                    raise ValueError(f"{key}: must be {_kinds_text(allowed)}, not a string")
+        return data
+
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+DampingRatio = Annotated[float, Field(ge=0, lt=1, description="Fraction of critical damping")]

@@ -1,0 +1,74 @@
+"""The case: one crossing, and the checks that span its parts (stations on the deck, enough stations)."""
+from __future__ import annotations
+
+from pydantic import Field, model_validator
+
+from core import Case, get_strategy, off_deck_message, on_deck
+
+from .base import _Model
+from .bridge import BeamBridgeSchema, BridgeSchema, PlateBridgeSchema
+from .crossing import RoadSchema, SolverSchema, StationSchema
+from .identification import _UNLIMITED, IdentificationSchema
+from .vehicles import VehicleSchema
+
+
+def _deck_extent(bridge) -> tuple[float, float] | None:
+    """(length, width) of the deck when the case file states it (beam, plate); None for modal files."""
+    if isinstance(bridge, PlateBridgeSchema):
+        return bridge.length, bridge.width
+    if isinstance(bridge, BeamBridgeSchema):
+        return bridge.length, 0.0
+    return None
+
+
+class CaseSchema(_Model):
+    """One crossing: a bridge, vehicles, the road, where to measure, and how to solve."""
+    __qualname__ = "Case"  # the name the API and error messages use
+
+    bridge: BridgeSchema
+    vehicles: list[VehicleSchema] = Field(min_length=1, max_length=50)
+    road: RoadSchema = RoadSchema()
+    stations: list[StationSchema] = Field(default_factory=list, max_length=200)
+    solver: SolverSchema = SolverSchema()
+    identification: IdentificationSchema | None = None
+
+    @model_validator(mode="after")
+    def _station_names(self):
+        names = [s.name for s in self.stations]
+        if len(set(names)) != len(names):
+            raise ValueError("stations: station names must be unique")
+        extent = _deck_extent(self.bridge)
+        if extent is not None:
+            length, width = extent
+            for i, st in enumerate(self.stations):
+                if not on_deck(st.x, st.y, length, width):
+                    raise ValueError(f"stations.{i}: {off_deck_message(st.name, st.x, st.y, length, width)}")
+        if self.identification is not None:
+            for field_name in ("stations", "accelerometers"):
+                unknown = [n for n in getattr(self.identification, field_name) if n not in names]
+                if unknown:
+                    raise ValueError(f"identification.{field_name}: {unknown} are not among the case's "
+                                     f"stations {names}")
+            if extent is not None and get_strategy(self.identification.method).needs_determined:
+                from core import max_axles_on_span
+
+                most = max_axles_on_span([v.to_core() for v in self.vehicles], extent[0])
+                if most > len(self.identification.stations):
+                    raise ValueError(f"identification.stations: under-determined: up to {most} axles are on the "
+                                     f"bridge at once but only {len(self.identification.stations)} station(s) "
+                                     f"measure; use at least as many stations, or method {_UNLIMITED}")
+        return self
+
+    def to_core(self) -> Case:
+        return Case(bridge=self.bridge.to_core(), vehicles=tuple(v.to_core() for v in self.vehicles),
+                    road=self.road.to_core(), stations=tuple(s.to_core() for s in self.stations),
+                    settings=self.solver.to_core(),
+                    identification=None if self.identification is None else self.identification.to_core(),
+                    identification_model=self._model_core(),
+                    kinematics=None if self.identification is None or self.identification.kinematics.source
+                    == "exact" else self.identification.kinematics.to_core())
+
+    def _model_core(self):
+        if self.identification is None or self.identification.model is None:
+            return None
+        return self.identification.model.to_core()

@@ -1,0 +1,165 @@
+"""Vehicles of the case file: a moving force, the paper's SDOF vehicle, a quarter car, rigid bodies."""
+from __future__ import annotations
+
+from typing import Annotated, Literal, Union
+
+from pydantic import Field, model_validator
+
+from core import DEFAULT_HALF_CAR, DEFAULT_TRUCK, MovingForce, QuarterCar, RigidBodyVehicle, SDOFVehicle
+
+from ..budget import MAX_AXLES
+from .base import Positive, _Model
+
+
+class _Placement(_Model):
+    speed: float = Field(gt=0, le=100, description="Speed at t = 0 (m/s), 0 < speed ≤ 100")
+    lateral_position: float = Field(0.0, description="y of the vehicle's centre line (m)")
+    start_position: float = Field(
+        0.0, ge=-1000, le=1000, description="x of the front axle at t = 0 (m); negative = on the approach")
+    acceleration: float = Field(0.0, ge=-10, le=10, description="Constant acceleration (m/s²), |a| ≤ 10")
+    track: float | None = Field(None, gt=0, le=5, description="Wheel spacing across each axle (m)")
+
+    def _placement(self) -> dict:
+        return dict(speed_m_s=self.speed, lateral_position_m=self.lateral_position,
+                    start_position_m=self.start_position, acceleration_m_s2=self.acceleration,
+                    track_m=self.track)
+
+
+class ForceVehicleSchema(_Placement):
+    """A constant moving force (for validation)."""
+    __qualname__ = "ForceVehicle"  # the name the API and error messages use
+
+    kind: Literal["force"]
+    load: float = Field(gt=0, allow_inf_nan=False, description="Force (N, downward), > 0")
+
+    def to_core(self) -> MovingForce:
+        return MovingForce(load_n=self.load, **self._placement())
+
+
+class SDOFVehicleSchema(_Placement):
+    """The paper's single-degree-of-freedom vehicle."""
+    __qualname__ = "SDOFVehicle"  # the name the API and error messages use
+
+    kind: Literal["sdof"]
+    mass: float = Field(gt=0, allow_inf_nan=False, description="Mass (kg), > 0")
+    stiffness: float = Field(gt=0, allow_inf_nan=False, description="Spring (N/m), > 0")
+    damping: float = Field(0.0, ge=0, allow_inf_nan=False, description="Damper (N·s/m), ≥ 0")
+
+    def to_core(self) -> SDOFVehicle:
+        return SDOFVehicle(mass_kg=self.mass, stiffness_n_m=self.stiffness, damping_ns_m=self.damping,
+                           **self._placement())
+
+
+class QuarterCarVehicleSchema(_Placement):
+    """Sprung and unsprung masses with suspension and tyre springs/dampers."""
+    __qualname__ = "QuarterCarVehicle"  # the name the API and error messages use
+
+    kind: Literal["quarter_car"]
+    sprung_mass: Positive = Field(4500.0, description="Sprung mass (kg)")
+    unsprung_mass: Positive = Field(500.0, description="Unsprung (axle) mass (kg)")
+    suspension_stiffness: Positive = Field(1.0e6, description="Suspension spring (N/m)")
+    suspension_damping: float = Field(1.0e4, ge=0, description="Suspension damper (N·s/m)")
+    tyre_stiffness: Positive = Field(3.5e6, description="Tyre spring (N/m)")
+    tyre_damping: float = Field(2.0e3, ge=0, description="Tyre damper (N·s/m)")
+
+    def to_core(self) -> QuarterCar:
+        return QuarterCar(sprung_mass_kg=self.sprung_mass, unsprung_mass_kg=self.unsprung_mass,
+                          suspension_stiffness_n_m=self.suspension_stiffness,
+                          suspension_damping_ns_m=self.suspension_damping,
+                          tyre_stiffness_n_m=self.tyre_stiffness, tyre_damping_ns_m=self.tyre_damping,
+                          **self._placement())
+
+
+PerAxle = list[Annotated[float, Field(gt=0, allow_inf_nan=False)]]
+PerAxleDamping = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]]
+
+
+class _RigidBody(_Placement):
+    body_mass: Positive = Field(description="Body (sprung) mass (kg)")
+    pitch_inertia: Positive = Field(description="Body pitch inertia about its centre of gravity (kg·m²)")
+    cg_from_front: float = Field(ge=0, description="Centre of gravity behind the front axle (m)")
+    unsprung_masses: PerAxle = Field(description="One per axle (kg)")
+    suspension_stiffness: PerAxle = Field(description="One per axle (N/m)")
+    suspension_damping: PerAxleDamping = Field(description="One per axle (N·s/m)")
+    tyre_stiffness: PerAxle = Field(description="One per axle (N/m)")
+    tyre_damping: PerAxleDamping = Field(description="One per axle (N·s/m)")
+
+    # Each kind defines ``_spacings()``: the axle spacings front to rear (m).
+
+    @model_validator(mode="after")
+    def _per_axle_lengths(self):
+        n_axles = len(self._spacings()) + 1
+        for name in ("unsprung_masses", "suspension_stiffness", "suspension_damping", "tyre_stiffness",
+                     "tyre_damping"):
+            if len(getattr(self, name)) != n_axles:
+                raise ValueError(f"{name}: needs one value per axle ({n_axles}), got {len(getattr(self, name))}")
+        if self.cg_from_front > sum(self._spacings()):
+            raise ValueError("cg_from_front: the centre of gravity must lie between the first and last axle")
+        return self
+
+    def to_core(self) -> RigidBodyVehicle:
+        return RigidBodyVehicle(
+            body_mass_kg=self.body_mass, pitch_inertia_kgm2=self.pitch_inertia,
+            axle_spacings_m=tuple(self._spacings()), cg_from_front_m=self.cg_from_front,
+            unsprung_masses_kg=tuple(self.unsprung_masses),
+            suspension_stiffness_n_m=tuple(self.suspension_stiffness),
+            suspension_damping_ns_m=tuple(self.suspension_damping),
+            tyre_stiffness_n_m=tuple(self.tyre_stiffness), tyre_damping_ns_m=tuple(self.tyre_damping),
+            kind=self.kind, **self._placement())
+
+
+def _defaults(table: dict, **renames) -> dict:
+    """Schema defaults taken from a core default-vehicle table (one source of the numbers)."""
+    out = {}
+    for core_name, value in table.items():
+        out[renames.get(core_name, core_name)] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+_HALF = _defaults(DEFAULT_HALF_CAR)
+_TRUCK = _defaults(DEFAULT_TRUCK)
+
+
+class HalfCarVehicleSchema(_RigidBody):
+    """Two-axle rigid body in bounce and pitch with two unsprung masses."""
+    __qualname__ = "HalfCarVehicle"  # the name the API and error messages use
+
+    kind: Literal["half_car"]
+    axle_spacing: Positive = Field(_HALF["axle_spacings_m"][0], description="Front to rear axle (m)")
+    body_mass: Positive = Field(_HALF["body_mass_kg"], description="Body (sprung) mass (kg)")
+    pitch_inertia: Positive = Field(_HALF["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
+    cg_from_front: float = Field(_HALF["cg_from_front_m"], ge=0, description="CG behind the front axle (m)")
+    unsprung_masses: PerAxle = Field(_HALF["unsprung_masses_kg"], description="Front, rear (kg)")
+    suspension_stiffness: PerAxle = Field(_HALF["suspension_stiffness_n_m"], description="Front, rear (N/m)")
+    suspension_damping: PerAxleDamping = Field(_HALF["suspension_damping_ns_m"], description="Front, rear (N·s/m)")
+    tyre_stiffness: PerAxle = Field(_HALF["tyre_stiffness_n_m"], description="Front, rear (N/m)")
+    tyre_damping: PerAxleDamping = Field(_HALF["tyre_damping_ns_m"], description="Front, rear (N·s/m)")
+
+    def _spacings(self) -> list[float]:
+        return [self.axle_spacing]
+
+
+class TruckVehicleSchema(_RigidBody):
+    """N-axle rigid body in bounce and pitch; the defaults are a representative three-axle truck."""
+    __qualname__ = "TruckVehicle"  # the name the API and error messages use
+
+    kind: Literal["truck"]
+    axle_spacings: PerAxle = Field(_TRUCK["axle_spacings_m"], min_length=1, max_length=MAX_AXLES - 1,
+                                   description=f"Distances between consecutive axles, front to rear (m); at most "
+                                               f"{MAX_AXLES} axles")
+    body_mass: Positive = Field(_TRUCK["body_mass_kg"], description="Body (sprung) mass (kg)")
+    pitch_inertia: Positive = Field(_TRUCK["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
+    cg_from_front: float = Field(_TRUCK["cg_from_front_m"], ge=0, description="CG behind the front axle (m)")
+    unsprung_masses: PerAxle = Field(_TRUCK["unsprung_masses_kg"], description="One per axle (kg)")
+    suspension_stiffness: PerAxle = Field(_TRUCK["suspension_stiffness_n_m"], description="One per axle (N/m)")
+    suspension_damping: PerAxleDamping = Field(_TRUCK["suspension_damping_ns_m"], description="One per axle (N·s/m)")
+    tyre_stiffness: PerAxle = Field(_TRUCK["tyre_stiffness_n_m"], description="One per axle (N/m)")
+    tyre_damping: PerAxleDamping = Field(_TRUCK["tyre_damping_ns_m"], description="One per axle (N·s/m)")
+
+    def _spacings(self) -> list[float]:
+        return list(self.axle_spacings)
+
+
+VehicleSchema = Annotated[Union[ForceVehicleSchema, SDOFVehicleSchema, QuarterCarVehicleSchema, HalfCarVehicleSchema,
+                                TruckVehicleSchema],
+                        Field(discriminator="kind")]
