@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
-	$(BIN)/python -c "from core import _kernels; _kernels.warm_up()"  # compile the step loops once
+	$(BIN)/python -c "import core; core.warm_up()"  # compile the kernels once
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -27,7 +27,7 @@ sys.path.insert(0, str(HERE.parent))
 import numpy as np  # noqa: E402
 
 import crossing_trace  # noqa: E402
-from core.case import run_case  # noqa: E402
+from core.cases.case import run_case  # noqa: E402
 from core.identification import crossing  # noqa: E402
 
 COARSE = np.logspace(-8, 16, 13)

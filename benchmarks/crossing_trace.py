@@ -4,13 +4,13 @@
 the tree of git revision ``REV`` (unpacked to a temporary directory, each in its own interpreter)
 and prints, per case, α and the time-varying load error (eq. 28, ``error_percent``, %) of both, then
 the CPU-time medians. Without ``--before`` only this tree is measured. ``--json PATH`` also writes
-the raw figures. Only public entry points are used (the case file, :func:`core.case.run_case`), so
+the raw figures. Only public entry points are used (the case file, :func:`core.cases.case.run_case`), so
 any revision with the same case-file format can be compared.
 
 Cases, all identified with ``"method": "crossing"`` and α by GCV (``"regularization": "auto"``):
 
 * **idealised** (records made by the identifying model, exact axle paths, inertia from the
-  simulation): every preset of :mod:`core.presets`, deflection and strain, road/noise seeds 1–5
+  simulation): every preset of :mod:`core.cases.presets`, deflection and strain, road/noise seeds 1–5
   (the "best" columns of ``docs/accuracy.md``'s Table 2), and the baseline at 2 % noise (both responses);
 * **realistic** (``benchmarks/field_accuracy.py``'s setting: a perturbed, coarser model, axle
   detectors, three accelerometers, calibrated with one crawl run): baseline, 5 % noise, the two
@@ -87,7 +87,7 @@ def _case_class():
 
 
 def _accuracy() -> list[dict]:
-    from core.case import run_case
+    from core.cases.case import run_case
 
     Case = _case_class()
     rows = []
@@ -119,7 +119,7 @@ def _cpu_median(fn, repeats: int, inner: int) -> float:
 def _speed() -> dict:
     from core import presets
     from core.bridge.cache import modal_model
-    from core.case import identify_simulated, run_case
+    from core.cases.case import identify_simulated, run_case
     from core.identification import crossing
 
     Case = _case_class()
@@ -151,8 +151,8 @@ def _estimate_error() -> list[dict]:
     import numpy as np
     import scipy.linalg
 
-    from core import _kernels
-    from core.case import run_case
+    from core.identification import _kernels
+    from core.cases.case import run_case
     from core.identification import crossing
 
     if not hasattr(_kernels, "banded_inverse_band"):

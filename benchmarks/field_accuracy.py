@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 
 from app.schemas import CaseSchema as Case  # noqa: E402
 from core import presets  # noqa: E402
-from core.case import run_case  # noqa: E402
+from core.cases.case import run_case  # noqa: E402
 
 SEEDS = (6, 7, 8, 9, 10)
 ACCELEROMETERS = ["S1", "S2", "S4"]

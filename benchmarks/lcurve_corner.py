@@ -28,9 +28,9 @@ import core.identification.crossing as crossing  # noqa: E402
 import core.identification.per_step as per_step  # noqa: E402
 from core import presets  # noqa: E402
 from core.bridge.cache import modal_model  # noqa: E402
-from core.case import identify_simulated, run_case  # noqa: E402
+from core.cases.case import identify_simulated, run_case  # noqa: E402
 from core.identification import NoiseSpec  # noqa: E402
-from core.metrics import error_percent  # noqa: E402
+from core.simulation.metrics import error_percent  # noqa: E402
 
 PRESETS = ("baseline", "inertia-no", "station-S1", "station-S2", "station-S4", "speed-5", "speed-20", "route-R1",
            "route-R3", "road-good", "road-poor", "two-vehicles-same-lane", "two-vehicles-two-lanes")

@@ -26,10 +26,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from core.bridge.cache import clear_memory_cache, modal_model  # noqa: E402
-from core.presets import paper_slab  # noqa: E402
-from core.road import RoughnessSpec  # noqa: E402
-from core.solver import SolverSettings, Station, simulate  # noqa: E402
-from core.vehicle import DEFAULT_TRUCK, RigidBodyVehicle, SDOFVehicle  # noqa: E402
+from core.cases.presets import paper_slab  # noqa: E402
+from core.vehicles.roughness import RoughnessSpec  # noqa: E402
+from core.simulation.solver import SolverSettings, Station, simulate  # noqa: E402
+from core.vehicles.vehicle import DEFAULT_TRUCK, RigidBodyVehicle, SDOFVehicle  # noqa: E402
 
 PAPER_VEHICLE = dict(mass_kg=5000.0, stiffness_n_m=1.0e6, damping_ns_m=500.0, speed_m_s=10.0,
                      lateral_position_m=2.0)
@@ -123,7 +123,7 @@ def bench_axles(bridge, repeats=10):
 def bench_identification(bridge, repeats=20):
     """Identification alone on the paper case (deflection at S5, inertia full), per method."""
     from core.identification import IdentificationSettings, identify, measurements_from_simulation
-    from core.kinematics import axle_paths
+    from core.vehicles.kinematics import axle_paths
 
     vehicle = SDOFVehicle(**PAPER_VEHICLE, start_position_m=-10.0)
     res = simulate(bridge, [vehicle], ROAD, STATIONS, SolverSettings())
@@ -289,7 +289,7 @@ def write_table(res: dict) -> None:
         f"| Web API: the same sweep, 2 workers | – | {res['api']['sweep_cases_per_s']['2']:.1f} cases/s "
         f"({res['api']['sweep_cases_per_s']['2'] / res['api']['sweep_cases_per_s']['1']:.2f}×) |",
         "",
-        "The compiled step loops are built once at install time (`make` runs `core._kernels.warm_up()`)",
+        "The compiled step loops are built once at install time (`make` runs `core.warm_up()`)",
         "and cached on disk by numba; 'cold' above means a new process and an empty modes cache, with",
         "that compilation already done.",
         "",

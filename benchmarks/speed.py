@@ -47,7 +47,7 @@ try:
 except ImportError:  # revisions before the schema classes were renamed
     from app.schemas import Case
 from core import presets
-from core.case import run_case
+from core.cases.case import run_case
 out = {}
 for method in ("paper", "crossing"):
     data = presets.preset("baseline")

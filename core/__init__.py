@@ -20,58 +20,60 @@ import importlib
 
 __version__ = "0.1.0"
 
-#: Public name → the module that defines it (``None``: the name is that submodule itself).
-_EXPORTS: dict[str, str | None] = {
-    # bridges
-    "BeamSpec": "core.bridge.beam", "PlateSpec": "core.bridge.plate", "ModalFileSpec": "core.bridge.modal_file",
-    "ModalModel": "core.bridge.base", "ModalFileModel": "core.bridge.gridded", "read_modes": "core.bridge.modal_file",
-    "write_modes": "core.bridge.modal_file", "modal_model": "core.bridge.cache",
-    "cache_key": "core.bridge.cache", "ModelError": "core.bridge.perturb",
-    # vehicles, road, contact
-    "Vehicle": "core.vehicle", "MovingForce": "core.vehicle", "SDOFVehicle": "core.vehicle",
-    "QuarterCar": "core.vehicle", "RigidBodyVehicle": "core.vehicle", "DEFAULT_HALF_CAR": "core.vehicle",
-    "DEFAULT_TRUCK": "core.vehicle", "RoughnessSpec": "core.road", "RoadProfile": "core.road",
-    "profile_from_samples": "core.road", "roughness_coefficient": "core.road", "ContactPatch": "core.contact",
-    "DEFAULT_PATCH": "core.contact",
-    # stations and kinematics
-    "Station": "core.stations", "on_deck": "core.stations", "off_deck_message": "core.stations",
-    "check_layout": "core.stations", "AxlePath": "core.kinematics", "axle_paths": "core.kinematics",
-    "crossing_duration_s": "core.kinematics", "max_axles_on_span": "core.kinematics",
-    # simulation, influence, responses, results
-    "SolverSettings": "core.solver", "simulate": "core.solver", "InfluenceSurface": "core.influence",
-    "influence_surface": "core.influence", "inertia_response": "core.responses",
-    "damping_response": "core.responses", "SimulationResult": "core.results", "SUMMARY_SCORES": "core.results", "result_arrays": "core.results",
-    "csv_rows": "core.results", "write_npz_atomic": "core.results", "read_npz": "core.results",
-    # identification
-    "IdentificationSettings": "core.identification", "NoiseSpec": "core.identification",
-    "Measurements": "core.identification", "IdentificationResult": "core.identification",
-    "identify": "core.identification", "measurements_from_simulation": "core.identification",
-    "build_problem": "core.identification", "strategy_names": "core.identification",
-    "describe_strategies": "core.identification", "get_strategy": "core.identification",
-    "axle_errors": "core.metrics", "error_percent": "core.metrics", "cost323_class": "core.metrics",
-    # cases, measured records, the field workflow
-    "Case": "core.case", "run_case": "core.case", "identify_simulated": "core.case",
-    "Records": "core.measurements", "read_records": "core.measurements", "write_records": "core.measurements",
-    "records_from_simulation": "core.measurements", "identify_case": "core.measurements",
-    "CalibrationSpec": "core.field", "IdentificationModel": "core.field", "KinematicsSpec": "core.field",
-    "calibrate_case": "core.field", "lines_from_dict": "core.field", "lines_to_dict": "core.field",
-    "simulated_paths": "core.field",
-    "DetectorSpec": "core.detectors", "run_study": "core.study", "baseline_setting": "core.study",
-    "setting_from_case": "core.study", "study_csv": "core.study", "study_markdown": "core.study",
-    # errors and files
-    "CaseError": "core.errors", "atomic_write": "core.fileio", "write_json_atomic": "core.fileio",
-    # namespaces: the paper's presets, and the studies (Table 2, accuracy over traffic)
-    "presets": None, "table2": None, "study": None,
+#: The module that defines each public name.
+_MODULES: dict[str, tuple[str, ...]] = {
+    "core.bridge.beam": ("BeamSpec",),
+    "core.bridge.plate": ("PlateSpec",),
+    "core.bridge.modal_file": ("ModalFileSpec", "read_modes", "write_modes"),
+    "core.bridge.base": ("ModalModel",),
+    "core.bridge.gridded": ("ModalFileModel",),
+    "core.bridge.cache": ("modal_model", "cache_key"),
+    "core.bridge.perturb": ("ModelError",),
+    "core.bridge.deck": ("on_deck", "off_deck_message"),
+    "core.vehicles.vehicle": ("Vehicle", "MovingForce", "SDOFVehicle", "QuarterCar", "RigidBodyVehicle",
+                              "DEFAULT_HALF_CAR", "DEFAULT_TRUCK"),
+    "core.vehicles.roughness": ("RoughnessSpec", "roughness_coefficient"),
+    "core.vehicles.road": ("RoadProfile", "profile_from_samples"),
+    "core.vehicles.contact": ("ContactPatch", "DEFAULT_PATCH"),
+    "core.vehicles.kinematics": ("AxlePath", "axle_paths", "crossing_duration_s", "max_axles_on_span"),
+    "core.responses.stations": ("Station", "check_layout"),
+    "core.responses.influence": ("InfluenceSurface", "influence_surface"),
+    "core.responses.rows": ("inertia_response", "damping_response"),
+    "core.simulation.solver": ("SolverSettings", "simulate"),
+    "core.simulation.results": ("SimulationResult", "SUMMARY_SCORES", "result_arrays", "csv_rows",
+                                "write_npz_atomic", "read_npz"),
+    "core.simulation.metrics": ("axle_errors", "error_percent", "cost323_class"),
+    "core.identification": ("IdentificationSettings", "NoiseSpec", "Measurements", "IdentificationResult",
+                            "identify", "measurements_from_simulation", "build_problem", "strategy_names",
+                            "describe_strategies", "get_strategy"),
+    "core.field.model": ("CalibrationSpec", "IdentificationModel", "KinematicsSpec", "calibrate_case",
+                         "lines_from_dict", "lines_to_dict", "simulated_paths"),
+    "core.field.detectors": ("DetectorSpec",),
+    "core.cases.case": ("Case", "run_case", "identify_simulated"),
+    "core.cases.measurements": ("Records", "read_records", "write_records", "records_from_simulation",
+                                "identify_case"),
+    "core.studies.accuracy": ("run_study", "baseline_setting", "setting_from_case", "study_csv", "study_markdown"),
+    "core.errors": ("CaseError",),
+    "core.fileio": ("atomic_write", "write_json_atomic"),
+    "core.warm": ("warm_up",),
 }
+#: Public name → the module that defines it.
+_EXPORTS = {name: module for module, names in _MODULES.items() for name in names}
 
-__all__ = ["__version__", *_EXPORTS]
+#: Public namespaces → the module each one is: the paper's presets, and the studies (Table 2,
+#: accuracy over traffic).
+_NAMESPACES = {"presets": "core.cases.presets", "table2": "core.studies.table2", "study": "core.studies.accuracy"}
+
+__all__ = ["__version__", *_EXPORTS, *_NAMESPACES]
 
 
 def __getattr__(name: str):
-    if name not in _EXPORTS:
+    if name in _NAMESPACES:
+        value = importlib.import_module(_NAMESPACES[name])
+    elif name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    else:
         raise AttributeError(f"module 'core' has no attribute {name!r}")
-    module = _EXPORTS[name]
-    value = importlib.import_module(f"core.{name}") if module is None else getattr(importlib.import_module(module), name)
     globals()[name] = value  # later look-ups skip this function
     return value
 

@@ -31,9 +31,9 @@ sys.path.insert(0, str(ROOT))  # run as a script without installing the package
 
 from app.cli import main as cli_main  # noqa: E402
 from app.schemas import CaseSchema  # noqa: E402
-from core.case import run_case  # noqa: E402
-from core.measurements import records_from_simulation, write_records  # noqa: E402
-from core.metrics import axle_errors  # noqa: E402
+from core.cases.case import run_case  # noqa: E402
+from core.cases.measurements import records_from_simulation, write_records  # noqa: E402
+from core.simulation.metrics import axle_errors  # noqa: E402
 
 CSV_OUT = ROOT / "examples" / "measurements_example.csv"
 CASE_OUT = ROOT / "examples" / "identify_example.json"

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # run as a script without installing the package
 
 from core.bridge.modal_file import read_modes, write_modes  # noqa: E402
-from core.presets import paper_slab  # noqa: E402
+from core.cases.presets import paper_slab  # noqa: E402
 
 SLAB = paper_slab(n_modes=5, nx=24, ny=16)
 X = np.linspace(0.0, SLAB.length_m, 13)  # every 1 m along the span

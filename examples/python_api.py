@@ -2,8 +2,8 @@
 
 Run: .venv/bin/python examples/python_api.py
 """
-from core import (IdentificationSettings, NoiseSpec, RoughnessSpec, SDOFVehicle, SolverSettings, Station, axle_errors,
-                  axle_paths, identify, measurements_from_simulation, modal_model, presets, simulate)
+from core import (IdentificationSettings, NoiseSpec, RoughnessSpec, SDOFVehicle, SolverSettings, Station,
+    axle_errors, axle_paths, identify, measurements_from_simulation, modal_model, presets, simulate)
 
 slab = modal_model(presets.paper_slab(n_modes=20, nx=48, ny=32))  # 12 m × 8 m × 0.3 m, E = 210 GPa
 vehicle = SDOFVehicle(mass_kg=5000.0, stiffness_n_m=1.0e6, damping_ns_m=500.0, speed_m_s=10.0,

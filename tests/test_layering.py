@@ -15,24 +15,20 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "core"
 
-#: Lowest first. Keep in step with docs/architecture.md.
+#: Lowest first: the pipeline (vehicles and bridge → what a station sees → simulation →
+#: identification → the field → case workflows → studies). A package's modules all sit in its
+#: layer; keep in step with docs/architecture.md.
 LAYERS = [
-    ("foundation", {"core.errors", "core.fileio", "core.hermite", "core._kernels", "core.stability", "core.contact",
-                    "core.vehicle", "core.calibration", "core.cost323", "core.detectors", "core.traffic"}),
-    ("geometry", {"core.stations", "core.road", "core.kinematics"}),
-    ("bridge models", {"core.bridge", "core.bridge.base", "core.bridge.beam", "core.bridge.plate",
-                       "core.bridge.spline", "core.bridge.gridded", "core.bridge.modal_file", "core.bridge.cache",
-                       "core.bridge.perturb"}),
-    ("responses", {"core.influence", "core.responses", "core.metrics", "core.results"}),
-    ("solver", {"core.solver"}),
-    ("identification", {"core.identification", "core.identification.registry", "core.identification.problem",
-                        "core.identification.per_step", "core.identification.moses",
-                        "core.identification.crossing", "core.identification.conditioning",
-                        "core.identification.residual",
-                        "core.identification.solve"}),
-    ("workflows", {"core.case", "core.measurements", "core.presets", "core.field"}),
-    ("studies", {"core.study", "core.table2"}),
-    ("public API", {"core"}),
+    ("foundation", {"core.errors", "core.fileio"}),
+    ("vehicles", {"core.vehicles"}),
+    ("bridge", {"core.bridge"}),
+    ("responses", {"core.responses"}),
+    ("simulation", {"core.simulation"}),
+    ("identification", {"core.identification"}),
+    ("field", {"core.field"}),
+    ("cases", {"core.cases"}),
+    ("studies", {"core.studies"}),
+    ("public API", {"core", "core.warm"}),
 ]
 
 
@@ -54,14 +50,15 @@ def _type_checking_nodes(tree: ast.AST) -> set[int]:
     return skip
 
 
-def core_imports() -> dict[str, set[str]]:
-    """Module → the core modules it imports at run time (module level or inside functions)."""
+def core_imports(annotations: bool = False) -> dict[str, set[str]]:
+    """Module → the core modules it imports at run time (module level or inside functions), and
+    with ``annotations`` also those imported for annotations only (``if TYPE_CHECKING:``)."""
     graph = {}
     for path in sorted(CORE.rglob("*.py")):
         name = _module_name(path)
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         tree = ast.parse(path.read_text(encoding="utf-8"))
-        skip = _type_checking_nodes(tree)
+        skip = set() if annotations else _type_checking_nodes(tree)
         deps = set()
         for node in ast.walk(tree):
             if id(node) in skip:
@@ -85,7 +82,20 @@ def core_imports() -> dict[str, set[str]]:
 
 
 def _layer_of() -> dict[str, int]:
-    return {m: i for i, (_, mods) in enumerate(LAYERS) for m in mods}
+    """Every core module → its layer's index: a listed module, or any module of a listed package."""
+    listed = {m: i for i, (_, mods) in enumerate(LAYERS) for m in mods}
+    out = {}
+    for module in core_imports():
+        parts = module.split(".")
+        owner = next((".".join(parts[:k]) for k in range(len(parts), 0, -1) if ".".join(parts[:k]) in listed
+                      and (k == len(parts) or _is_package(".".join(parts[:k])))), None)
+        if owner is not None:
+            out[module] = listed[owner]
+    return out
+
+
+def _is_package(name: str) -> bool:
+    return (ROOT / Path(*name.split(".")) / "__init__.py").exists()
 
 
 def test_every_core_module_has_a_layer():
@@ -128,8 +138,11 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
-def test_core_has_no_import_cycle():
-    cycle = find_cycle(core_imports())
+@pytest.mark.parametrize("annotations", [False, True], ids=["run time", "with annotation-only imports"])
+def test_core_has_no_import_cycle(annotations):
+    """No cycle, not even through an import made for annotations only: two modules that need each
+    other's names belong in one module, or their shared part in a third."""
+    cycle = find_cycle(core_imports(annotations))
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
 
 
@@ -140,8 +153,9 @@ def test_the_cycle_finder_finds_cycles(graph, cyclic):
 
 
 def test_core_imports_no_web_layer():
-    code = ("import sys, core, core.case, core.solver, core.road, core.bridge.plate, core.bridge.modal_file, "
-            "core.bridge.cache, core.identification, core.measurements; "
+    code = ("import sys, core, core.cases.case, core.simulation.solver, core.vehicles.road, core.bridge.plate, "
+            "core.bridge.modal_file, core.bridge.cache, core.identification, core.cases.measurements, "
+            "core.field.model, core.studies.accuracy, core.studies.table2; "
             "bad = [m for m in ('app', 'fastapi', 'pydantic', 'starlette') if m in sys.modules]; "
             "print(','.join(bad)); sys.exit(1 if bad else 0)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -163,7 +177,7 @@ def test_app_uses_core_only_through_its_public_api():
 
 
 def test_every_public_name_resolves_and_import_core_is_light():
-    code = ("import sys, core; light = 'core.solver' not in sys.modules and 'scipy' not in sys.modules; "
+    code = ("import sys, core; light = 'core.simulation.solver' not in sys.modules and 'scipy' not in sys.modules; "
             "[getattr(core, n) for n in core.__all__]; print(light); sys.exit(0 if light else 1)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr[-800:]
@@ -178,4 +192,4 @@ def test_identification_needs_no_integrator():
         if m not in seen:
             seen.add(m)
             todo += [d for d in graph.get(m, ()) if d != "core"]
-    assert "core.solver" not in seen, "core.identification reaches core.solver"
+    assert not any(m.startswith("core.simulation") for m in seen), "core.identification reaches core.simulation"

@@ -18,7 +18,7 @@ import threading
 
 import numpy as np
 
-from ..stations import on_deck
+from .deck import on_deck
 
 _ROWS_LOCK = threading.Lock()  # models are shared between job threads
 
@@ -119,7 +119,7 @@ class ModalModel(abc.ABC):
         return -self.bottom_fibre_m * second
 
     def on_deck(self, x, y) -> np.ndarray:
-        """Boolean mask of the points that lie on the deck (edges included; :func:`core.stations.on_deck`)."""
+        """Boolean mask of the points that lie on the deck (edges included; :func:`core.bridge.deck.on_deck`)."""
         return on_deck(x, y, self.length_m, self.width_m)
 
     # -- influence fields ------------------------------------------------------------------------
@@ -134,8 +134,8 @@ class ModalModel(abc.ABC):
         ``field`` takes flat arrays of load positions (m) and returns the station's response per
         newton at each (m/N for ``response="deflection"``, 1/N for ``"strain"``), zero off the deck;
         it may also have ``grid(xg, yg)`` giving the values on a tensor grid, shape (ny, nx).
-        ``strain_formula`` is "exact" or "three_node" (see :mod:`core.influence`). Models with
-        :attr:`has_static_stiffness` implement this; :mod:`core.influence` caches the result by
+        ``strain_formula`` is "exact" or "three_node" (see :mod:`core.responses.influence`). Models with
+        :attr:`has_static_stiffness` implement this; :mod:`core.responses.influence` caches the result by
         :meth:`influence_cache_key`.
         """
         raise ValueError(

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..stations import on_deck
+from .deck import on_deck
 from .base import ModalModel
 
 
@@ -63,7 +63,7 @@ class BeamModel(ModalModel):
         """Mode shapes and slopes together: one sine and cosine per point (a rotation gives the
         higher harmonics), which agrees with :meth:`shapes` to ≈ j·1e-16 relative. ``out``: see
         :meth:`~core.bridge.base.ModalModel.shapes_and_slopes`."""
-        from .._kernels import sine_series  # compiled; only the solver's tabulation needs it
+        from ._kernels import sine_series  # compiled; only the solver's tabulation needs it
 
         x = np.atleast_1d(np.asarray(x, dtype=float))
         n = self._wavenumbers.size

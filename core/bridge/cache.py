@@ -549,7 +549,7 @@ def static_influence_field(bridge: ModalModel, xs: float, ys: float, response: s
     (``static_field_to_arrays(field)`` and ``static_field_from_arrays(arrays)``, the plate), the
     field is read from ``<cache_dir>/static-<static_field_key>.npz`` when a good entry is there and
     solved and written otherwise; a damaged entry is discarded with a warning and solved again. Any
-    other model: solved. The in-process cache of fields is :func:`core.influence.static_field`.
+    other model: solved. The in-process cache of fields is :func:`core.responses.influence.static_field`.
 
     Returns
     -------

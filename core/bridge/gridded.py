@@ -18,7 +18,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import CaseError
-from ..stations import EDGE_TOL, on_deck
+from .deck import EDGE_TOL, on_deck
 from .base import ModalModel
 from .spline import GridInterpolant
 
@@ -35,7 +35,7 @@ _KNOWN_KEYS = frozenset(_ARRAY_KEYS + _SCALAR_KEYS + ("format",))
 _IGNORED_KEYS = frozenset({"comment", "source", "units"})
 
 # A grid end this close to 0 / the length (relative to the extent) counts as lying on it (the
-# deck's edge tolerance, so that evaluation points on the edge are kept: core.stations.on_deck).
+# deck's edge tolerance, so that evaluation points on the edge are kept: core.bridge.deck.on_deck).
 _REL_TOL = EDGE_TOL
 
 

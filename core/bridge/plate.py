@@ -14,7 +14,7 @@ positive, m; slopes; twist, 1/m). It was chosen because
   averaging (only at element boundaries along x is it discontinuous; there the mean of the two
   one-sided limits is used);
 * on a uniform structured mesh of a rectangular slab its shape functions are products
-  ``X_a(x) · Y_b(y)`` of 1-D cubic Hermite functions (:mod:`core.hermite`), so the global matrices
+  ``X_a(x) · Y_b(y)`` of 1-D cubic Hermite functions (:mod:`core.bridge.hermite`), so the global matrices
   are **exact Kronecker products** of 1-D matrices — no element loop, assembled in milliseconds:
 
   ``M = ρh · Mx ⊗ My``
@@ -42,16 +42,14 @@ import logging
 import math
 import numbers
 import time
-from typing import TYPE_CHECKING, Mapping
+from typing import Mapping
 
 import numpy as np
 
-if TYPE_CHECKING:  # for annotations; the functions import it, few runs need it
-    import scipy.sparse as sp
-
-from core import contact, hermite
-from core.bridge.base import ModalModel
-from core.stations import EDGE_TOL, on_deck, point_on_deck
+from . import hermite
+from .base import ModalModel
+from .plate_fe import PlateFE, _free_1d, _free_dofs, _interpolation, _points
+from .plate_field import PlateField
 
 __all__ = ["PlateFE", "PlateField", "PlateModel", "PlateSpec", "SUPPORTS"]
 
@@ -59,9 +57,6 @@ log = logging.getLogger(__name__)
 
 SUPPORTS = ("ss-free", "ss-all")
 
-# Free-DOF count up to which the eigenproblem is solved densely (LAPACK) instead of with ARPACK;
-# measured break-even for 20 modes is ~300 DOFs (a 12×8 mesh).
-_DENSE_MAX_DOFS = 300
 
 
 # ---------------------------------------------------------------------------------------------
@@ -167,267 +162,14 @@ class PlateSpec:
         return model
 
 
-def _free_dofs(spec: PlateSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Kept 1-D DOFs along x and y, and the full-DOF index of each free 2-D DOF (the FE order)."""
-    free_x = _free_1d(spec.nx, True)
-    free_y = _free_1d(spec.ny, spec.supports == "ss-all")
-    return free_x, free_y, (free_x[:, None] * hermite.n_dofs(spec.ny) + free_y[None, :]).ravel()
-
-
-def _free_1d(n_el: int, supported_ends: bool) -> np.ndarray:
-    """Kept 1-D DOF indices: a simple support at both ends removes the end nodes' value DOFs."""
-    n = hermite.n_dofs(n_el)
-    keep = np.ones(n, dtype=bool)
-    if supported_ends:
-        keep[0] = False
-        keep[n - 2] = False
-    return np.flatnonzero(keep)
-
-
 # ---------------------------------------------------------------------------------------------
 # Point evaluation shared by the FE system and the modal model
 # ---------------------------------------------------------------------------------------------
 
 
-def _points(x, y) -> tuple[np.ndarray, np.ndarray]:
-    x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-    return np.ravel(x), np.ravel(y)
-
-
-def _interpolation(spec: PlateSpec, x, y, dx_order: int, dy_order: int) -> sp.csr_matrix:
-    """Sparse matrix mapping full 2-D DOF vectors to field values at points.
-
-    Row ``p`` holds the 16 tensor-product basis values ``X_a(x_p) · Y_b(y_p)`` at columns
-    ``a · n_y_dofs + b``. A second derivative is discontinuous across element boundaries; for a
-    point on one, the row holds the mean of both elements' values (32 entries; 64 at a mesh node
-    when both directions are differentiated twice).
-    """
-    import scipy.sparse as sp  # lazily: a run on cached modes never needs it
-    if dx_order not in (0, 1, 2) or dy_order not in (0, 1, 2):
-        raise ValueError(f"derivative orders must be 0, 1 or 2, got dx={dx_order}, dy={dy_order}")
-    x, y = _points(x, y)
-    n_y_dofs = hermite.n_dofs(spec.ny)
-    n_full = hermite.n_dofs(spec.nx) * n_y_dofs
-
-    def tensor(xp, yp, x_side, y_side, weight):
-        ix, vx = hermite.basis(xp, spec.length_m, spec.nx, dx_order, side=x_side)
-        iy, vy = hermite.basis(yp, spec.width_m, spec.ny, dy_order, side=y_side)
-        cols = (ix[:, :, None] * n_y_dofs + iy[:, None, :]).reshape(xp.size, 16)
-        vals = (vx[:, :, None] * vy[:, None, :]).reshape(xp.size, 16)
-        if weight is not None:
-            vals *= weight[:, None]
-        return cols, vals
-
-    def csr(rows, cols, vals):
-        counts = np.bincount(rows, minlength=x.size) * 16
-        indptr = np.concatenate([[0], np.cumsum(counts)])
-        return sp.csr_matrix((vals.ravel(), cols.ravel(), indptr), shape=(x.size, n_full))
-
-    # Only the few points sitting exactly on element boundaries need the two-sided mean, so the
-    # common case stays at 16 entries per row and the left-hand limits are added separately.
-    on_x = _on_interior_node(x, spec.length_m, spec.nx) if dx_order >= 2 else np.zeros(x.size, bool)
-    on_y = _on_interior_node(y, spec.width_m, spec.ny) if dy_order >= 2 else np.zeros(x.size, bool)
-    weight = None
-    if on_x.any() or on_y.any():
-        weight = np.where(on_x, 0.5, 1.0) * np.where(on_y, 0.5, 1.0)
-    cols, vals = tensor(x, y, "right", "right", weight)
-    indptr = np.arange(0, 16 * x.size + 1, 16, dtype=np.int64)
-    out = sp.csr_matrix((vals.ravel(), cols.ravel(), indptr), shape=(x.size, n_full))
-    for x_side, y_side, mask in (
-        ("left", "right", on_x),
-        ("right", "left", on_y),
-        ("left", "left", on_x & on_y),
-    ):
-        if mask.any():
-            rows = np.flatnonzero(mask)
-            c, v = tensor(x[rows], y[rows], x_side, y_side, weight[rows])
-            out = out + csr(rows, c, v)
-    return out
-
-
-def _on_interior_node(u: np.ndarray, length: float, n_el: int) -> np.ndarray:
-    """Points where the left and right elements of :func:`hermite.locate` differ."""
-    return hermite.locate(u, length, n_el, "left")[0] != hermite.locate(u, length, n_el, "right")[0]
-
-
 # ---------------------------------------------------------------------------------------------
 # FE system
 # ---------------------------------------------------------------------------------------------
-
-
-class PlateFE:
-    """Assembled BFS plate system on the free (unconstrained) DOFs.
-
-    Cheap to build (Kronecker products of 1-D matrices); used for the eigen-solution and for later
-    static solves (influence surfaces).
-
-    Attributes
-    ----------
-    spec : PlateSpec
-    n_x_dofs, n_y_dofs : int
-        1-D DOF counts ``2 (nx + 1)``, ``2 (ny + 1)``; full 2-D DOF ``(a, b)`` has index
-        ``a · n_y_dofs + b``.
-    n_full, n_free : int
-        Number of all and of unconstrained 2-D DOFs.
-    free : ndarray of int, shape (n_free,)
-        Full-DOF index of each free DOF, in the order of ``K`` and ``M``.
-    K : scipy.sparse.csc_matrix, shape (n_free, n_free)
-        Stiffness (N/m for deflection DOFs).
-    M : scipy.sparse.csc_matrix, shape (n_free, n_free)
-        Consistent mass (kg for deflection DOFs).
-    """
-
-    def __init__(self, spec: PlateSpec):
-        import scipy.sparse as sp  # lazily: a run on cached modes never needs it
-        self.spec = spec
-        self.n_x_dofs = hermite.n_dofs(spec.nx)
-        self.n_y_dofs = hermite.n_dofs(spec.ny)
-        self.n_full = self.n_x_dofs * self.n_y_dofs
-        free_x, free_y, self.free = _free_dofs(spec)
-        self.n_free = self.free.size
-
-        hx = hermite.matrices(spec.length_m, spec.nx)
-        hy = hermite.matrices(spec.width_m, spec.ny)
-        # The kept DOFs are a Cartesian product, so reducing the 1-D factors then taking Kronecker
-        # products gives exactly the reduced 2-D matrices, in the order of ``self.free``.
-        rx = [m[free_x][:, free_x] for m in hx]
-        ry = [m[free_y][:, free_y] for m in hy]
-        mx, gx, cx, bx = rx
-        my, gy, cy, by = ry
-        nu = spec.poisson_ratio
-        bending = (
-            sp.kron(cx, my)
-            + sp.kron(mx, cy)
-            + nu * (sp.kron(bx, by.T) + sp.kron(bx.T, by))
-            + (2.0 * (1.0 - nu)) * sp.kron(gx, gy)
-        )
-        self.K = (spec.flexural_rigidity * bending).tocsc()
-        self.M = (spec.mass_per_area * sp.kron(mx, my)).tocsc()
-        self._full_to_free = np.full(self.n_full, -1, dtype=np.int64)
-        self._full_to_free[self.free] = np.arange(self.n_free)
-        self._static_lu = None
-
-    # -- eigen-solution ------------------------------------------------------------------------
-
-    def eigen(self, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
-        """Lowest ``n_modes`` eigenpairs of ``K φ = ω² M φ``.
-
-        Returns
-        -------
-        omega2 : ndarray, shape (n_modes,)
-            Squared circular frequencies (rad²/s²), ascending.
-        phi : ndarray, shape (n_free, n_modes)
-            Mass-normalised (``Φᵀ M Φ = I``) mode shapes on the free DOFs, each signed so that its
-            largest deflection DOF is positive.
-        """
-        n_modes = int(n_modes)
-        if not 1 <= n_modes < self.n_free - 1:
-            raise ValueError(f"n_modes: need 1 <= n_modes < {self.n_free - 1} on this mesh, got {n_modes}")
-        # Imported here: a run with its modes and static fields cached never needs them.
-        import scipy.linalg
-        import scipy.sparse.linalg as spla
-
-        if self.n_free <= _DENSE_MAX_DOFS or 2 * n_modes + 1 >= self.n_free:
-            # Small systems (or most of the spectrum wanted): LAPACK's dense solver is both faster
-            # than ARPACK here and free of its convergence trouble when k approaches n.
-            omega2, phi = scipy.linalg.eigh(
-                self.K.toarray(), self.M.toarray(), subset_by_index=[0, n_modes - 1], driver="gvx"
-            )
-        else:
-            # K is positive definite for both support cases (no rigid-body motion), so
-            # shift-invert about σ = 0 needs one sparse LU of K and converges fastest on the
-            # lowest modes.
-            lu = self._lu()
-            op_inv = spla.LinearOperator(self.K.shape, matvec=lu.solve, dtype=float)
-            # A fixed start vector makes the result reproducible run to run.
-            v0 = np.random.default_rng(12345).standard_normal(self.n_free)
-            ncv = min(self.n_free - 1, max(2 * n_modes + 1, n_modes + 20))
-            omega2, phi = spla.eigsh(
-                self.K, k=n_modes, M=self.M, sigma=0.0, which="LM", OPinv=op_inv, v0=v0, ncv=ncv
-            )
-        order = np.argsort(omega2)
-        omega2, phi = omega2[order], phi[:, order]
-        if not np.all(omega2 > 0.0):
-            raise RuntimeError(f"plate eigen-solution has non-positive eigenvalues: {omega2[:3]}")
-        # ARPACK's shift-invert vectors are M-orthonormal already; renormalise to full precision.
-        phi = phi / np.sqrt(np.einsum("ij,ij->j", phi, self.M @ phi))
-        phi *= self._signs(phi)
-        return omega2, phi
-
-    def _signs(self, phi: np.ndarray) -> np.ndarray:
-        # The largest deflection DOF is made positive. Symmetric modes have equal peaks at mirror
-        # nodes, so take the first DOF within a relative 1e-6 of the peak to be immune to noise.
-        full = self.expand(phi)
-        w = full.reshape(self.n_x_dofs, self.n_y_dofs, -1)[::2, ::2].reshape(-1, phi.shape[1])
-        mag = np.abs(w)
-        first = np.argmax(mag >= (1.0 - 1e-6) * mag.max(axis=0), axis=0)
-        s = np.sign(w[first, np.arange(w.shape[1])])
-        s[s == 0] = 1.0
-        return s
-
-    def _lu(self):
-        if self._static_lu is None:
-            import scipy.sparse.linalg as spla
-
-            # K is symmetric: a minimum-degree ordering on A+Aᵀ and no off-diagonal pivoting keep
-            # the fill (and the factorisation time) near that of a Cholesky factor.
-            self._static_lu = spla.splu(self.K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                        options={"SymmetricMode": True})
-        return self._static_lu
-
-    # -- static solves and evaluation ----------------------------------------------------------
-
-    def expand(self, free_vector: np.ndarray) -> np.ndarray:
-        """Full DOF vector(s) with zeros at the constrained DOFs; shape (n_full,) or (n_full, k)."""
-        free_vector = np.asarray(free_vector, dtype=float)
-        out = np.zeros((self.n_full,) + free_vector.shape[1:])
-        out[self.free] = free_vector
-        return out
-
-    def interpolation_matrix(self, x, y, dx_order: int = 0, dy_order: int = 0) -> sp.csr_matrix:
-        """Sparse ``(n_points, n_free)`` matrix giving the field (or a derivative) at points.
-
-        Second derivatives at element boundaries are the mean of the two one-sided limits.
-        """
-        import scipy.sparse as sp  # lazily: a run on cached modes never needs it
-        s = _interpolation(self.spec, x, y, dx_order, dy_order)
-        cols = self._full_to_free[s.indices]
-        data = np.where(cols >= 0, s.data, 0.0)  # constrained DOFs contribute nothing
-        out = sp.csr_matrix((data, np.maximum(cols, 0), s.indptr), shape=(s.shape[0], self.n_free))
-        out.sum_duplicates()
-        out.eliminate_zeros()
-        return out
-
-    def point_load_vector(self, x, y, force_n: float = 1.0) -> np.ndarray:
-        """Consistent nodal load of downward point load(s) ``force_n`` (N) at ``(x, y)`` (m).
-
-        Returns
-        -------
-        ndarray, shape (n_free,) for a single point, else (n_free, n_points)
-        """
-        s = self.interpolation_matrix(x, y)
-        f = force_n * s.T.toarray()
-        return f[:, 0] if np.ndim(x) == 0 and np.ndim(y) == 0 else f
-
-    def solve_static(self, load: np.ndarray) -> np.ndarray:
-        """Static deflection DOFs ``K⁻¹ f`` for load vector(s) ``f`` on the free DOFs (N → m)."""
-        return self._lu().solve(np.asarray(load, dtype=float))
-
-    def evaluate(self, dof_vector: np.ndarray, x, y, dx_order: int = 0) -> np.ndarray:
-        """Field of free-DOF vector(s) at points, or its ``dx_order``-th x-derivative.
-
-        Parameters
-        ----------
-        dof_vector : ndarray, shape (n_free,) or (n_free, k)
-        x, y : array_like, broadcastable
-            Deck coordinates (m).
-        dx_order : {0, 1, 2}
-
-        Returns
-        -------
-        ndarray, shape (n_points,) or (n_points, k)
-        """
-        return self.interpolation_matrix(x, y, dx_order) @ np.asarray(dof_vector, dtype=float)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -541,7 +283,7 @@ class PlateModel(ModalModel):
         return (-c / s**2) * (rows[0] - 2.0 * rows[1] + rows[2])
 
     def static_influence_field(self, xs: float, ys: float, response: str, strain_formula: str) -> "PlateField":
-        """Static influence field of a station by Maxwell–Betti: one FE solve (see :mod:`core.influence`).
+        """Static influence field of a station by Maxwell–Betti: one FE solve (see :mod:`core.responses.influence`).
 
         The field keeps the free-DOF solution as ``dofs_free`` (the static influence vector ``u_S``).
         """
@@ -618,191 +360,3 @@ class PlateModel(ModalModel):
         return cls(spec, freqs, np.asarray(arrays["coefficients"], dtype=float))
 
 
-#: Recently stacked lines of several fields: key (field ids, y0, half width) → (fields, coef, cumulative).
-_STACKS: dict = {}
-
-
-def _stacked_line(fields, y0: float, half_width: float | None):
-    """``(coef, cumulative)`` of several fields along one line, columns side by side (see
-    :meth:`PlateField._line`); None off the deck. Kept for the few field sets the solver and the
-    identification ask for on every run (the entry holds its fields, so their ids stay theirs)."""
-    if len(fields) == 1:
-        return fields[0]._line(y0, half_width)
-    key = (tuple(id(f) for f in fields), y0, half_width)
-    hit = _STACKS.get(key)
-    if hit is not None:
-        return hit[1]
-    parts = [f._line(y0, half_width) for f in fields]
-    if parts[0] is None:
-        line = None
-    else:
-        line = (np.ascontiguousarray(np.hstack([q[0] for q in parts])),
-                None if half_width is None else np.ascontiguousarray(np.hstack([q[1] for q in parts])))
-    if len(_STACKS) >= 16:
-        _STACKS.clear()
-    _STACKS[key] = (tuple(fields), line)
-    return line
-
-
-class PlateField:
-    """A bicubic BFS field ``Σ_ab U[a, b] X_a(x) Y_b(y)`` evaluated quickly at many points.
-
-    The coefficients are regrouped per element into ``(nx, ny, 4, 4)`` blocks, so a point costs a
-    contiguous gather of 16 numbers and two 4-vector contractions (no sparse matrix is built).
-
-    Parameters
-    ----------
-    length, width : float
-        Deck extent (m).
-    nx, ny : int
-        Elements along x and y.
-    coefficients : ndarray, shape (2(nx+1), 2(ny+1))
-        Full tensor-DOF coefficients (constrained DOFs zero).
-    dofs_free : ndarray, shape (n_free,), optional
-        The same field on the free DOFs (kept for :func:`core.responses.inertia_response_fe`).
-    """
-
-    def __init__(self, length: float, width: float, nx: int, ny: int, coefficients: np.ndarray,
-                 dofs_free: np.ndarray | None = None):
-        self.length, self.width, self.nx, self.ny = float(length), float(width), int(nx), int(ny)
-        c = np.asarray(coefficients, dtype=float)
-        self.coefficients = c
-        ax = 2 * np.arange(self.nx)[:, None] + np.arange(4)[None, :]  # (nx, 4)
-        ay = 2 * np.arange(self.ny)[:, None] + np.arange(4)[None, :]  # (ny, 4)
-        blocks = c[ax[:, None, :, None], ay[None, :, None, :]]  # (nx, ny, 4, 4)
-        self._blocks = np.ascontiguousarray(blocks.reshape(self.nx * self.ny, 16))
-        self._lex = self.length / self.nx
-        self._ley = self.width / self.ny
-        self.dofs_free = dofs_free
-        self._line_cache: dict = {}
-        for arr in (self.coefficients, self._blocks) + (() if dofs_free is None else (dofs_free,)):
-            arr.flags.writeable = False
-
-    #: Points on at most this many distinct lines ``y = const`` (wheels run along lines) are
-    #: evaluated line by line: the field is reduced once per line to a 1-D Hermite field along x
-    #: (kept, keyed by the line), then a point costs 4 terms (the same sums as the 16-term tensor
-    #: product, regrouped, so values agree with the point-by-point path to round-off).
-    _MAX_LINES = 16
-
-    def _lines(self, y: np.ndarray):
-        """``[(y0, rows)]`` per distinct lateral position (``rows`` None: all points), or None for
-        points scattered over more than ``_MAX_LINES`` lines."""
-        y0 = y[0]
-        if np.all(y == y0):
-            return [(float(y0), None)]
-        lines = np.unique(y)
-        if lines.size > self._MAX_LINES:
-            return None
-        return [(float(v), np.flatnonzero(y == v)) for v in lines]
-
-    def _line(self, y0: float, half_width: float | None):
-        """The field along the line ``y = y0`` as 1-D DOFs (n_x_dofs, 1): its values there
-        (``half_width`` None) or its averages over ``[y0 − half_width, y0 + half_width]``, with
-        their running integrals along x (for window averages); None for a line off the deck."""
-        key = (y0, half_width)
-        hit = self._line_cache.get(key)
-        if hit is not None or key in self._line_cache:
-            return hit
-        if not point_on_deck(0.0, y0, self.length, self.width):
-            coef = None
-        else:
-            n_y_dofs = self.coefficients.shape[1]
-            if half_width is None:
-                w = np.empty(n_y_dofs)
-                hermite.point_weights(min(max(y0, 0.0), self.width), self.width, self.ny, w)
-            else:
-                w = contact.patch_weights(y0, half_width, self.width, self.ny, n_y_dofs)
-            along = np.ascontiguousarray((self.coefficients @ w)[:, None])
-            cumulative = None if half_width is None else hermite.cumulative_integrals(along, self.length, self.nx)
-            coef = (along, cumulative)
-        if len(self._line_cache) >= 4 * self._MAX_LINES:
-            self._line_cache.clear()
-        self._line_cache[key] = coef
-        return coef
-
-    def same_mesh(self, other) -> bool:
-        """True when ``other`` is a PlateField on the same deck and mesh (so they evaluate together)."""
-        return (isinstance(other, PlateField) and (self.length, self.width, self.nx, self.ny)
-                == (other.length, other.width, other.nx, other.ny))
-
-    @staticmethod
-    def along_lines(fields, x: np.ndarray, y: np.ndarray, patch: tuple[float, float] | None = None):
-        """Several fields of one mesh at the same points, (n_points, n_fields), or None when the points
-        are scattered over more than ``_MAX_LINES`` lines (evaluate each field on its own then).
-
-        ``patch`` ``(length_m, width_m)``: each value is the field's exact average over the patch
-        centred on the point (see :meth:`patch_average`); None: point values. Points off the deck
-        (or NaN) give 0.
-        """
-        first = fields[0]
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
-        out = np.zeros((x.size, len(fields)))
-        if x.size == 0:
-            return out
-        lines = first._lines(y)
-        if lines is None:
-            return None
-        tol = EDGE_TOL * max(first.length, 1.0)
-        half_width = None if patch is None else 0.5 * patch[1]
-        for y0, rows in lines:
-            line = _stacked_line(fields, y0, half_width)
-            if line is None:
-                continue  # a line off the deck feels nothing
-            coef, cumulative = line
-            xr = np.ascontiguousarray(x if rows is None else x[rows])
-            vals = out if rows is None else np.empty((xr.size, len(fields)))
-            if patch is None:
-                hermite.line_values(coef, first.length, first.nx, xr, 0, tol, vals)
-            else:
-                hermite.line_window_average(coef, cumulative, first.length, first.nx, xr, patch[0], tol, vals)
-            if rows is not None:
-                out[rows] = vals
-        return out
-
-    def __call__(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        vals = PlateField.along_lines([self], x, y)
-        return self._at_points(x, y) if vals is None else vals[:, 0]
-
-    def _at_points(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Values at scattered points: one element's 16 coefficients and the tensor product each."""
-        out = np.zeros(x.size)
-        inside = on_deck(x, y, self.length, self.width)
-        if not inside.all():
-            x, y = x[inside], y[inside]
-        if x.size:
-            ex, xi = hermite.locate(np.clip(x, 0.0, self.length), self.length, self.nx)
-            ey, eta = hermite.locate(np.clip(y, 0.0, self.width), self.width, self.ny)
-            bx = hermite.shape_functions(xi, self._lex)  # (n, 4)
-            by = hermite.shape_functions(eta, self._ley)  # (n, 4)
-            blk = self._blocks[ex * self.ny + ey].reshape(-1, 4, 4)
-            vals = np.einsum("pa,pab,pb->p", bx, blk, by, optimize=False)
-            if inside.all():
-                return vals
-            out[inside] = vals
-        return out
-
-    def patch_average(self, x: np.ndarray, y: np.ndarray, length_m: float, width_m: float) -> np.ndarray:
-        """The field averaged exactly over a ``length_m × width_m`` patch centred on each point (:mod:`core.contact`)."""
-        vals = PlateField.along_lines([self], x, y, (length_m, width_m))
-        if vals is not None:
-            return vals[:, 0]
-        out = np.empty(x.size)
-        contact.plate_patch_average(self._blocks, self.nx, self.ny, self.length, self.width,
-                                    np.ascontiguousarray(x, float), np.ascontiguousarray(y, float), length_m,
-                                    width_m, out)
-        return out
-
-    def grid(self, xg: np.ndarray, yg: np.ndarray) -> np.ndarray:
-        """Values on the tensor grid ``xg × yg``, shape (ny, nx), by two dense 1-D products."""
-        gx = _hermite_rows(xg, self.length, self.nx, self.coefficients.shape[0])
-        gy = _hermite_rows(yg, self.width, self.ny, self.coefficients.shape[1])
-        return gy @ self.coefficients.T @ gx.T
-
-
-def _hermite_rows(u: np.ndarray, length: float, n_el: int, n_dofs: int) -> np.ndarray:
-    """Dense (n_points, n_dofs) matrix of the 1-D Hermite basis at points in [0, length]."""
-    dofs, vals = hermite.basis(np.clip(u, 0.0, length), length, n_el)
-    rows = np.zeros((u.size, n_dofs))
-    np.add.at(rows, (np.repeat(np.arange(u.size), 4), dofs.ravel()), vals.ravel())
-    return rows

@@ -2,9 +2,12 @@
 
 The package is split by concept:
 
+:mod:`~core.identification.inputs`
+    What an identification is given: the settings, the measurements and the linear problem
+    ``R = H F`` a strategy solves (plain data).
 :mod:`~core.identification.problem`
-    What was measured (:class:`Measurements`, noise), the settings, and the linear problem
-    ``R = H F`` with the bridge's own inertia and damping response subtracted.
+    Noise on simulated records and building ``R = H F`` with the bridge's own inertia and damping
+    response subtracted.
 :mod:`~core.identification.registry`
     The :class:`Strategy` interface and the registry of methods by name.
 :mod:`~core.identification.per_step`, :mod:`~core.identification.moses`, :mod:`~core.identification.crossing`
@@ -16,18 +19,17 @@ The package is split by concept:
 :mod:`~core.identification.solve`
     :func:`identify`, the one entry point.
 
-The package needs no integrator: it imports the bridge model, its influence surfaces and modal
-responses, never :mod:`core.solver` (a test checks).
-
-Where the axles are over time comes from :mod:`core.kinematics` (:class:`~core.kinematics.AxlePath`,
-:func:`~core.kinematics.axle_paths`).
+The package needs no integrator: it imports the foundation, ``core.vehicles`` (where the axles are
+over time: :class:`~core.vehicles.kinematics.AxlePath`), ``core.bridge`` and ``core.responses``
+(influence surfaces, modal responses), never ``core.simulation`` (a test checks). Its compiled
+kernels are in :mod:`core.identification._kernels`.
 """
 # The built-in strategies register themselves on import, in this order (the order of the method list).
 from . import per_step, moses, crossing  # noqa: E402,F401  isort: skip
-from .problem import (INERTIA, RESPONSES, IdentificationSettings, Measurements, NoiseSpec, Problem, add_noise,
-                      build_problem, estimate_modal_acceleration, measurements_from_simulation)
+from .inputs import INERTIA, RESPONSES, IdentificationSettings, Measurements, NoiseSpec, Problem
+from .problem import add_noise, build_problem, estimate_modal_acceleration, measurements_from_simulation
 from .registry import (REGULARIZATION_RULES, Regularization, Solution, Strategy, describe_strategies, get_strategy,
-                       register, strategy_names)
+    register, strategy_names)
 from .solve import AxleIdentification, IdentificationResult, identify
 
 __all__ = [

@@ -91,7 +91,10 @@ def measure(H: np.ndarray, on: np.ndarray) -> Conditioning:
         d = np.sqrt(np.diag(gram))
         if np.all(d > 0):
             unit = gram / np.outer(d, d)
-            whole = float(np.linalg.cond(unit))
+            sv = np.linalg.svd(unit, compute_uv=False)
+            # An exactly singular Gram matrix (two axles with the same influence history) is the most
+            # singular case there is: infinite, whatever the platform's SVD rounds its last value to.
+            whole = float(sv[0] / sv[-1]) if sv[-1] > 0.0 and np.isfinite(sv[0] / sv[-1]) else np.inf
             off = np.abs(unit - np.diag(np.diag(unit)))
             pair = tuple(int(i) for i in np.unravel_index(int(np.argmax(off)), off.shape))
     elif n_a == 1:
@@ -129,13 +132,14 @@ def warnings_for(cond: Conditioning, time_s: np.ndarray, axle_labels: Sequence[s
     if cond.worst_pair is not None:
         a, b = cond.worst_pair
         pair = f"; {axle_labels[a]} and {axle_labels[b]} are the least separable"
-    if np.isfinite(cond.whole_crossing) and cond.whole_crossing > SINGULAR_CONDITION:
+    if cond.whole_crossing > SINGULAR_CONDITION:  # NaN (not measured) is not; infinite is the worst
+        number = "infinite" if not np.isfinite(cond.whole_crossing) else f"{cond.whole_crossing:.2g}"
         raise CaseError("identification.stations",
                         f"the axle loads are not determined by stations {stations}: the axles' influence "
-                        f"histories are linearly dependent (condition number {cond.whole_crossing:.2g} "
+                        f"histories are linearly dependent (condition number {number} "
                         f"> {SINGULAR_CONDITION:.0e}{pair}); vehicles overlapping in one lane cannot be "
                         "weighed separately")
-    if np.isfinite(cond.whole_crossing) and cond.whole_crossing > WARN_CONDITION:
+    if cond.whole_crossing > WARN_CONDITION:
         out.append(f"Near-singular identification: over the whole crossing the axles' influence histories at "
                    f"stations {stations} are nearly alike (condition number {cond.whole_crossing:.3g} "
                    f"> {WARN_CONDITION:.0e}{pair}), so errors in the records or the model are amplified "

@@ -18,10 +18,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.linalg import LinAlgError
 
-from .. import _kernels
+from . import _kernels
 from .moses import static_weights
 from .per_step import lcurve_corner, solve_per_step
-from .problem import Problem
+from .inputs import Problem
 from .registry import Solution, Strategy, register
 
 __all__ = ["NOISE_FLOOR", "PRIOR_SCALE", "WholeCrossing", "local_noise_std", "noise_std"]
@@ -180,7 +180,7 @@ class _Normal:
 
     def scores(self, alpha: float, beta: float, want_trace: bool = False):
         """``|A f − b|²``, ``|D f|²`` and (on request) the exact ``trace(A N⁻¹ Aᵀ)`` of :meth:`solve`'s
-        ``f``, in one compiled pass (:func:`core._kernels.smoothed_solution_scores`)."""
+        ``f``, in one compiled pass (:func:`core.identification._kernels.smoothed_solution_scores`)."""
         A, D = self.sys.A, self.sys.D
         f = np.empty(self.n)
         info, r2, d2, trace, _ = _kernels.smoothed_solution_scores(

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .problem import Problem
+from .inputs import Problem
 from .registry import Solution, Strategy, register
 
 __all__ = ["Moses", "static_weights"]

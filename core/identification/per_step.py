@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _kernels
-from .problem import Problem
+from . import _kernels
+from .inputs import Problem
 from .registry import Solution, Strategy, register
 
 __all__ = ["PerStepTikhonov", "choose_lambda_per_step", "lcurve_corner", "solve_per_step"]
@@ -118,7 +118,7 @@ def choose_lambda_per_step(problem: Problem, rule: str, grid: np.ndarray | None 
 
     For each λ of the grid, with filter factors ``f = σ²/(σ² + λ)`` (0 where σ = 0): residual
     ``Σ((1 − f)β)²`` plus the data outside every step's range, solution norm ``Σ(fβ/σ)²``, and the
-    GCV function, all summed in one compiled pass per λ (:func:`core._kernels.tikhonov_filter_sums`).
+    GCV function, all summed in one compiled pass per λ (:func:`core.identification._kernels.tikhonov_filter_sums`).
     """
     sv, beta, outside = _per_step_spectra(problem)
     grid = _LAMBDA_GRID if grid is None else np.asarray(grid, dtype=float)

@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import CaseError
 
 if TYPE_CHECKING:  # only for annotations: the problem module imports this one
-    from .problem import IdentificationSettings, Problem
+    from .inputs import IdentificationSettings, Problem
 
 __all__ = ["REGULARIZATION_RULES", "Regularization", "Solution", "Strategy", "describe_strategies",
            "get_strategy", "register", "strategy_names", "unregister"]

@@ -12,7 +12,7 @@ A regularised solution leaves about the noise as residual (ratio ≈ 1); an infl
 not fit the bridge, or axle paths that are off, leave more, where the records are redundant (more
 stations than axles on the span at once: with as many unknowns as records per step any model fits).
 A global stiffness error never shows: it scales every influence value alike and the loads absorb it;
-only a truck of known weight reveals it (:mod:`core.calibration`). A residual both well above the noise
+only a truck of known weight reveals it (:mod:`core.field.calibration`). A residual both well above the noise
 (:data:`WARN_NOISE_RATIO`) and a visible share of the records (:data:`WARN_RELATIVE_PERCENT`) becomes
 a warning: clean simulated records have almost no noise, so the ratio alone would flag a regularisation
 bias of 0.01 %.

@@ -7,11 +7,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..bridge.base import ModalModel
-from ..kinematics import AxlePath
-from ..stations import Station
+from ..vehicles.kinematics import AxlePath
+from ..responses.stations import Station
 from .conditioning import Conditioning, measure, warnings_for
-from .problem import (IdentificationSettings, Measurements, build_problem, check_determined, check_settings,
-                      resolved_influence)
+from .inputs import IdentificationSettings, Measurements
+from .problem import build_problem, check_determined, check_settings, resolved_influence
 from .registry import Regularization, get_strategy
 from .residual import Residual, residual_of, residual_warning
 
@@ -97,7 +97,7 @@ def identify(bridge: ModalModel, stations: Sequence[Station], measurements: Meas
         stations (looked up by name).
     measurements : Measurements
     paths : sequence of AxlePath
-        Every axle's position over time (:func:`core.kinematics.axle_paths`).
+        Every axle's position over time (:func:`core.vehicles.kinematics.axle_paths`).
     settings : IdentificationSettings
         ``settings.method`` names a registered strategy (:func:`~core.identification.strategy_names`).
     surfaces : sequence of callables, optional

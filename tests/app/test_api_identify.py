@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from app.schemas import CaseSchema
-from core.case import run_case
-from core.measurements import records_from_simulation, write_records
+from core.cases.case import run_case
+from core.cases.measurements import records_from_simulation, write_records
 
 
 @pytest.mark.parametrize("inertia", ["sensors", "none"])

@@ -131,7 +131,7 @@ def test_identification_names_unknown_stations(tmp_path, capsys):
 
 def test_identify_from_csv_command(tmp_path, capsys):
     from core.identification import IdentificationSettings, NoiseSpec
-    from core.measurements import records_from_simulation, write_records
+    from core.cases.measurements import records_from_simulation, write_records
     from app.cli import load_case_file
     from core import run_case
 
@@ -164,7 +164,7 @@ def measured(tmp_path_factory):
     """A small simulated crossing written as measured records (5 % noise) and its case dict."""
     from core import run_case
     from core.identification import IdentificationSettings, NoiseSpec
-    from core.measurements import records_from_simulation, write_records
+    from core.cases.measurements import records_from_simulation, write_records
     from app.cli import load_case_file
 
     tmp = tmp_path_factory.mktemp("measured")
@@ -218,8 +218,8 @@ def test_identify_passes_the_strain_formula(tmp_path, measured):
     from app.cli import load_case_file
     from core import run_case
     from core.bridge.cache import modal_model
-    from core.case import identify_simulated
-    from core.measurements import records_from_simulation, write_records
+    from core.cases.case import identify_simulated
+    from core.cases.measurements import records_from_simulation, write_records
 
     case, _ = measured
     case = json.loads(json.dumps(case))

@@ -124,9 +124,9 @@ def test_api_calibration_and_study_jobs(api, small_case, wait_job, realistic):
 def test_cli_calibrate_from_measured_records_with_detector_hits(tmp_path, small_case, capsys, realistic):
     # A measured calibration crossing (records + detector hits + free vibration) calibrates the model.
     from app.schemas import CaseSchema
-    from core.case import run_case
-    from core.detectors import simulate_hits
-    from core.measurements import records_from_simulation, write_records
+    from core.cases.case import run_case
+    from core.field.detectors import simulate_hits
+    from core.cases.measurements import records_from_simulation, write_records
 
     case = realistic(small_case(), speed=5.0)  # a crawl run of the weighed truck
     case["solver"] = {"free_vibration_time": 1.0}
@@ -148,9 +148,9 @@ def test_cli_calibrate_from_measured_records_with_detector_hits(tmp_path, small_
 
 def test_api_calibration_from_measured_records(api, small_case, wait_job, tmp_path, realistic):
     from app.schemas import CaseSchema
-    from core.case import run_case
-    from core.detectors import simulate_hits
-    from core.measurements import records_from_simulation, write_records
+    from core.cases.case import run_case
+    from core.field.detectors import simulate_hits
+    from core.cases.measurements import records_from_simulation, write_records
 
     case = realistic(small_case(), speed=5.0)  # a crawl run of the weighed truck
     case["solver"] = {"free_vibration_time": 1.0}

@@ -4,7 +4,7 @@ import json
 import pytest
 
 from app.cli import main
-from core.table2 import table2, write_outputs
+from core.studies.table2 import table2, write_outputs
 from app.schemas import CaseSchema
 from core import presets
 

@@ -201,7 +201,7 @@ def test_workers_end_when_the_service_is_killed(tmp_path):
 
 
 def _engine_loaded(progress=None) -> bool:
-    return "core.case" in sys.modules and "app.schemas" in sys.modules
+    return "core.cases.case" in sys.modules and "app.schemas" in sys.modules
 
 
 def test_prestart_starts_every_worker_warm_before_any_task():

@@ -10,7 +10,7 @@ def test_schema_method_list_comes_from_the_registry():
 
 
 def test_presets_as_core_cases_equal_what_the_schema_makes_of_them():
-    """core.presets.case (used by the studies in core, without pydantic) is the schema's to_core()."""
+    """core.cases.presets.case (used by the studies in core, without pydantic) is the schema's to_core()."""
     from app.schemas import CaseSchema
     from core import presets
 

@@ -144,9 +144,9 @@ def test_calibration_from_measured_records_uploaded_on_the_page(dashboard, clien
     import dataclasses
 
     from app.schemas import CaseSchema
-    from core.case import run_case
-    from core.detectors import simulate_hits
-    from core.measurements import records_from_simulation, write_records
+    from core.cases.case import run_case
+    from core.field.detectors import simulate_hits
+    from core.cases.measurements import records_from_simulation, write_records
 
     to_realistic(dashboard, realistic, speed=5.0)
     dashboard.edit_json(lambda c: c["identification"].update(inertia="none", accelerometers=[]))

@@ -4,7 +4,7 @@ import pytest
 
 from core.bridge.beam import BeamSpec
 from core import SolverSettings, Station, simulate
-from core.vehicle import MovingForce, SDOFVehicle
+from core.vehicles.vehicle import MovingForce, SDOFVehicle
 
 # A 20 m beam with f1 = 4 Hz (values chosen, not from a table): EI = μ (2π f1)² (L/π)⁴.
 L, MU, F1 = 20.0, 10000.0, 4.0

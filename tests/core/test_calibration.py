@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from core import BeamSpec, MovingForce, SolverSettings, Station, simulate
-from core.calibration import free_vibration_modes, influence_line, mass_factor, stiffness_factor
-from core.influence import influence_surface
+from core.field.calibration import free_vibration_modes, influence_line, mass_factor, stiffness_factor
+from core.responses.influence import influence_surface
 
 BEAM = BeamSpec(length_m=25.0, flexural_rigidity_nm2=4.9e10, mass_per_length_kg_m=18358.0, damping_ratio=0.02,
                 n_modes=8)

@@ -6,11 +6,11 @@ from core.bridge.plate import PlateSpec
 from core.errors import CaseError
 from core.identification import IdentificationSettings, identify, measurements_from_simulation
 from core.identification import conditioning
-from core.kinematics import axle_paths
-from core.metrics import axle_errors
-from core.road import RoughnessSpec
-from core.solver import SolverSettings, Station, simulate
-from core.vehicle import SDOFVehicle
+from core.vehicles.kinematics import axle_paths
+from core.simulation.metrics import axle_errors
+from core.vehicles.roughness import RoughnessSpec
+from core.simulation.solver import SolverSettings, Station, simulate
+from core.vehicles.vehicle import SDOFVehicle
 
 SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
             poisson_ratio=0.15, damping_ratio=0.02)
@@ -64,6 +64,23 @@ def test_vehicles_on_top_of_each_other_are_refused(slab):
     vehicles, res = _pair(slab, 0.0)
     with pytest.raises(CaseError, match="not determined") as err:
         _identify(slab, vehicles, res, "crossing")
+    assert err.value.field == "identification.stations"
+
+
+@pytest.mark.parametrize("gram_last_singular_value", ["exactly zero", "rounded"])
+def test_an_exactly_singular_gram_matrix_is_refused(gram_last_singular_value):
+    """Two axles with the same influence history: the Gram matrix is singular on every machine. Its
+    condition number is infinite (or, where an SVD rounds the last singular value away from zero,
+    astronomically large); both are the most singular case and refused with the same message."""
+    H = np.zeros((6, 2, 2))
+    H[:, 0, :] = np.linspace(0.2, 1.0, 6)[:, None]  # both columns equal at every step
+    H[:, 1, :] = np.linspace(1.0, 0.3, 6)[:, None]
+    if gram_last_singular_value == "rounded":
+        H[:, :, 1] *= 1.0 + 1e-15
+    cond = conditioning.measure(H, np.ones((6, 2), dtype=bool))
+    assert not cond.whole_crossing <= conditioning.SINGULAR_CONDITION
+    with pytest.raises(CaseError, match="not determined") as err:
+        conditioning.warnings_for(cond, np.arange(6.0), ["a", "b"], ["S1", "S2"], False)
     assert err.value.field == "identification.stations"
 
 

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from core import Station, presets
-from core import contact
-from core.contact import ContactPatch
-from core.influence import influence_surface
+from core.vehicles import contact
+from core.vehicles.contact import ContactPatch
+from core.responses.influence import influence_surface
 
 S2 = Station("S2", 6.0, 2.0)
 MESHES = ((24, 16), (48, 32), (96, 64))

@@ -5,7 +5,7 @@ version 3.0 (LCPC, Paris, 1999): its table of accuracy classes (tolerances δ pe
 table of the minimum confidence level π0 against test conditions and sample size. Provenance, said
 plainly: the specification's text was not at hand when these tests were written. The tolerance
 table and the π0 entries below (environmental repeatability I) are the specification's tables as
-recalled from it, and the formulas of ``core.cost323`` follow a public implementation of the
+recalled from it, and the formulas of ``core.field.cost323`` follow a public implementation of the
 specification's acceptance spreadsheet; the recalled π0 entries agree with the formula to within
 0.15 points, which is the tolerance used. Check both tables against the published document before
 relying on a class near a boundary. The class examples are worked by hand with the specification's
@@ -14,7 +14,7 @@ formula for π (Student's t, 95 % on the mean).
 import numpy as np
 import pytest
 
-from core import cost323
+from core.field import cost323
 
 
 def test_tolerances_of_the_specification():

@@ -1,9 +1,9 @@
 """The whole-crossing method's exact GCV trace against dense linear algebra.
 
-* :func:`core._kernels.banded_inverse_band` (the band of ``N⁻¹`` from ``N``'s banded Cholesky
+* :func:`core.identification._kernels.banded_inverse_band` (the band of ``N⁻¹`` from ``N``'s banded Cholesky
   factor) against ``np.linalg.inv`` on random symmetric positive definite band matrices, bandwidths
   0 to 11, and on a badly conditioned second-difference matrix;
-* :func:`core._kernels.csr_hat_trace` against ``trace(M N⁻¹ Mᵀ)``, rows within the band and wider;
+* :func:`core.identification._kernels.csr_hat_trace` against ``trace(M N⁻¹ Mᵀ)``, rows within the band and wider;
 * the trace the GCV search scores on real crossing problems (one axle, the 3-axle truck with its
   tandem's group-sharing form, two vehicles), against the dense ``trace(A inv(N) Aᵀ)``.
 """
@@ -12,14 +12,14 @@ import pytest
 import scipy.linalg
 
 from core import SolverSettings, Station, simulate
-from core import _kernels
+from core.identification import _kernels
 from core.bridge.plate import PlateSpec
 from core.identification import IdentificationSettings, NoiseSpec, identify, measurements_from_simulation
 from core.identification import crossing
-from core.kinematics import axle_paths
-from core.road import RoughnessSpec
-from core.study import calibration_truck
-from core.vehicle import SDOFVehicle
+from core.vehicles.kinematics import axle_paths
+from core.vehicles.roughness import RoughnessSpec
+from core.studies.accuracy import calibration_truck
+from core.vehicles.vehicle import SDOFVehicle
 
 
 def _dense(ab: np.ndarray) -> np.ndarray:

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from core.errors import CaseError
-from core.detectors import DetectorSpec, estimate, expected_speed_error, simulate_hits
-from core.vehicle import DEFAULT_TRUCK, RigidBodyVehicle
+from core.field.detectors import DetectorSpec, estimate, expected_speed_error, simulate_hits
+from core.vehicles.vehicle import DEFAULT_TRUCK, RigidBodyVehicle
 
 
 def _truck(speed=20.0, acc=0.0, spacings=(4.2, 1.3)):

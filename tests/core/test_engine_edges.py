@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from core import BeamSpec, CaseError, MovingForce, SDOFVehicle, SolverSettings, Station, simulate
-from core import stability
+from core.simulation import stability
 
 
 def _light_beam():
@@ -147,7 +147,7 @@ def test_identify_takes_every_bridge_that_run_gives_strain_for():
     from core.bridge.gridded import ModalFileModel
     from core.bridge.plate import PlateSpec
     from core.identification import IdentificationSettings
-    from core.measurements import identify_records, records_from_simulation
+    from core.cases.measurements import identify_records, records_from_simulation
 
     plate = PlateSpec(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
                       poisson_ratio=0.15, damping_ratio=0.02, n_modes=10, nx=24, ny=16).build()
@@ -182,9 +182,9 @@ def test_accelerometer_inertia_agrees_with_a_start_on_the_span():
     """The sensors option integrates velocities from rest: right for a vehicle starting on the deck."""
     from core.bridge.plate import PlateSpec
     from core.identification import IdentificationSettings, identify, measurements_from_simulation
-    from core.kinematics import axle_paths
-    from core.metrics import axle_errors
-    from core.road import RoughnessSpec
+    from core.vehicles.kinematics import axle_paths
+    from core.simulation.metrics import axle_errors
+    from core.vehicles.roughness import RoughnessSpec
 
     slab = PlateSpec(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
                      poisson_ratio=0.15, damping_ratio=0.02, n_modes=20, nx=24, ny=16).build()

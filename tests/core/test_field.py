@@ -6,14 +6,14 @@ import pytest
 
 from core.bridge.perturb import ModelError
 from core.bridge.plate import PlateSpec
-from core.case import Case, run_case
-from core.detectors import DetectorSpec
-from core.field import CalibrationSpec, IdentificationModel, KinematicsSpec
+from core.cases.case import Case, run_case
+from core.field.detectors import DetectorSpec
+from core.field.model import CalibrationSpec, IdentificationModel, KinematicsSpec
 from core.identification import IdentificationSettings, NoiseSpec
-from core.metrics import axle_errors
-from core.road import RoughnessSpec
-from core.solver import SolverSettings, Station
-from core.vehicle import SDOFVehicle
+from core.simulation.metrics import axle_errors
+from core.vehicles.roughness import RoughnessSpec
+from core.simulation.solver import SolverSettings, Station
+from core.vehicles.vehicle import SDOFVehicle
 
 TRUTH = PlateSpec(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
                   poisson_ratio=0.15, damping_ratio=0.03, n_modes=12, nx=24, ny=16)
@@ -120,10 +120,10 @@ def test_detector_kinematics_reported_and_close(same_model):
 def test_influence_lines_alone_identify_static_weights():
     # Calibrate lines with one crawl run, then identify another crossing through the lines only (no modes).
     from core.bridge.cache import modal_model
-    from core.field import calibrate, calibration_runs, identify_with_lines
+    from core.field.model import calibrate, calibration_runs, identify_with_lines
     from core.identification import measurements_from_simulation
-    from core.kinematics import axle_paths
-    from core.solver import simulate
+    from core.vehicles.kinematics import axle_paths
+    from core.simulation.solver import simulate
 
     settings = dataclasses.replace(SETTINGS, stations=("S1", "S2", "S4", "S5"), inertia="none", method="moses")
     truth = modal_model(TRUTH, cache_dir=False)
@@ -140,8 +140,8 @@ def test_influence_lines_alone_identify_static_weights():
 
 def test_measured_round_trip_with_detector_hits(tmp_path):
     # Records and detector hits written as CSV, read back, identified: as the simulated identification.
-    from core.detectors import simulate_hits
-    from core.measurements import identify_case, read_records, records_from_simulation, write_records
+    from core.field.detectors import simulate_hits
+    from core.cases.measurements import identify_case, read_records, records_from_simulation, write_records
 
     kin = KinematicsSpec(source="detectors", detectors=DetectorSpec(positions_m=(-6.0, -1.3, 3.1), resolution_s=0.001))
     st = dataclasses.replace(SETTINGS, stations=("S5",), inertia="sensors")
@@ -163,7 +163,7 @@ def test_measured_round_trip_with_detector_hits(tmp_path):
 
 def test_bad_hit_line(tmp_path):
     from core.errors import CaseError
-    from core.measurements import read_records
+    from core.cases.measurements import read_records
 
     p = tmp_path / "r.csv"
     p.write_text("# hit,0,x,1.0,0.5\ntime [s],S5.deflection [m]\n0,0\n0.001,0\n0.002,0\n")
@@ -176,8 +176,8 @@ def test_group_sharing_prior_on_a_tandem(monkeypatch):
     # the group's load makes their identified histories better than without it.
     import core.identification.crossing as crossing
     from core.identification.problem import axle_group_pairs
-    from core.kinematics import axle_paths
-    from core.vehicle import DEFAULT_TRUCK, RigidBodyVehicle
+    from core.vehicles.kinematics import axle_paths
+    from core.vehicles.vehicle import DEFAULT_TRUCK, RigidBodyVehicle
 
     truck = RigidBodyVehicle(speed_m_s=10.0, lateral_position_m=2.0, start_position_m=-10.0, **DEFAULT_TRUCK)
     st = dataclasses.replace(SETTINGS, stations=("S1", "S2", "S4", "S5"), inertia="full")

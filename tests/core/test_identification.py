@@ -4,17 +4,17 @@ import pytest
 
 from core.bridge.plate import PlateSpec
 from core.errors import CaseError
-from core.identification import IdentificationSettings, Measurements, NoiseSpec, Problem, add_noise, identify, \
-    measurements_from_simulation
+from core.identification import (IdentificationSettings, Measurements, NoiseSpec, Problem, add_noise, identify,
+    measurements_from_simulation)
 from core.identification.crossing import _column_median, noise_std
 from core.identification.per_step import choose_lambda_per_step, solve_per_step
-from core.kinematics import AxlePath, axle_paths
-from core.influence import influence_surface
-from core.measurements import identify_records, read_records, records_from_simulation, write_records
-from core.metrics import axle_errors, cost323_class, error_percent
-from core.road import RoughnessSpec
+from core.vehicles.kinematics import AxlePath, axle_paths
+from core.responses.influence import influence_surface
+from core.cases.measurements import identify_records, read_records, records_from_simulation, write_records
+from core.simulation.metrics import axle_errors, cost323_class, error_percent
+from core.vehicles.roughness import RoughnessSpec
 from core import SolverSettings, Station, simulate
-from core.vehicle import MovingForce, SDOFVehicle
+from core.vehicles.vehicle import MovingForce, SDOFVehicle
 
 SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
             poisson_ratio=0.15, damping_ratio=0.02)

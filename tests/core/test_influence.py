@@ -1,18 +1,18 @@
-"""Influence surfaces (core.influence): reciprocity, closed forms, modal convergence, the inertia
-and damping decomposition of simulated responses (core.responses), grid export and error handling."""
+"""Influence surfaces (core.responses.influence): reciprocity, closed forms, modal convergence, the inertia
+and damping decomposition of simulated responses (core.responses.rows), grid export and error handling."""
 import json
 import time
 
 import numpy as np
 import pytest
 
-from core import influence as inf
-from core import responses as rsp
+from core.responses import influence as inf
+from core.responses import rows as rsp
 from core.bridge.beam import BeamSpec
 from core.bridge.gridded import ModalFileModel
 from core.bridge.plate import PlateSpec
 from core import SolverSettings, Station, simulate
-from core.vehicle import MovingForce
+from core.vehicles.vehicle import MovingForce
 
 SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
             poisson_ratio=0.15, damping_ratio=0.02)

@@ -5,12 +5,15 @@ against SciPy."""
 import numpy as np
 import pytest
 
-from core import _kernels
+from core.identification import _kernels as ident_kernels
+from core.simulation import _kernels
 from core.bridge.beam import BeamSpec
 from core.bridge.plate import PlateSpec
-from core.road import RoughnessSpec, profile_from_samples
-from core.solver import SolverSettings, Station, simulate
-from core.vehicle import DEFAULT_HALF_CAR, DEFAULT_TRUCK, MovingForce, QuarterCar, RigidBodyVehicle, SDOFVehicle
+from core.vehicles.roughness import RoughnessSpec
+from core.vehicles.road import profile_from_samples
+from core.simulation.solver import SolverSettings, Station, simulate
+from core.vehicles.vehicle import (DEFAULT_HALF_CAR, DEFAULT_TRUCK, MovingForce, QuarterCar, RigidBodyVehicle,
+    SDOFVehicle)
 
 #: Relative to each history's largest magnitude. Both paths solve the same linear system each step
 #: with a well-conditioned matrix; they differ only in rounding, which stays near 1e-13 here.
@@ -113,7 +116,7 @@ def test_running_median_equals_scipy_median_filter(n, size, columns):
     x = np.abs(rng.normal(size=(n, columns)))
     x[::5] = x[0]
     out = np.empty_like(x)
-    _kernels.running_median(x, size, out)
+    ident_kernels.running_median(x, size, out)
     assert np.array_equal(out, scipy.ndimage.median_filter(x, size=(size, 1), mode="nearest"))
 
 
@@ -129,14 +132,14 @@ def test_banded_cholesky_matches_lapack(n, kd):
     rhs = rng.normal(size=(n, 3))
     expected = scipy.linalg.cho_solve_banded((scipy.linalg.cholesky_banded(ab), False), rhs)
     cb = ab.copy()
-    assert _kernels.banded_cholesky(cb) == 0
+    assert ident_kernels.banded_cholesky(cb) == 0
     assert np.max(np.abs(cb - scipy.linalg.cholesky_banded(ab))) <= 1e-14 * np.max(np.abs(cb))
     x = rhs.copy()
-    _kernels.banded_cholesky_solve(cb, x)
+    ident_kernels.banded_cholesky_solve(cb, x)
     assert np.max(np.abs(x - expected)) <= 1e-13 * np.max(np.abs(expected))
     bad = ab.copy()
     bad[kd, 2] = -1.0
-    assert _kernels.banded_cholesky(bad) == 3  # the leading minor of order 3 is not positive
+    assert ident_kernels.banded_cholesky(bad) == 3  # the leading minor of order 3 is not positive
 
 
 def test_plate_shapes_and_slopes_along_wheel_lines_match_shapes(slab):

@@ -11,7 +11,7 @@ import pytest
 from benchmarks.lcurve_corner import recorded_lcurves
 from core import presets
 from core.bridge.cache import modal_model
-from core.case import identify_simulated, run_case
+from core.cases.case import identify_simulated, run_case
 from core.identification import NoiseSpec
 from core.identification.per_step import lcurve_corner
 

@@ -1,15 +1,17 @@
 """Fields evaluated along wheel lines (compiled 1-D kernels) agree with the 2-D point-by-point paths.
 
 Wheels and stations sit on lines ``y = const``; the plate's bicubic fields are reduced once per line
-to a 1-D Hermite field along x and evaluated there (:func:`core.hermite.line_values`,
-:func:`core.hermite.line_window_average`). These tests pin that fast path to the general one it
+to a 1-D Hermite field along x and evaluated there (:func:`core.bridge.hermite.line_values`,
+:func:`core.bridge.hermite.line_window_average`). These tests pin that fast path to the general one it
 replaces: the same sums regrouped, so agreement to round-off, and the same off-deck rules.
 """
 import numpy as np
 import pytest
 
-from core import Station, contact, hermite, presets
-from core.influence import influence_surface
+from core import Station, presets
+from core.vehicles import contact
+from core.bridge import hermite
+from core.responses.influence import influence_surface
 
 LENGTH, N_EL = 12.0, 48
 

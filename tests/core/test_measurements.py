@@ -8,13 +8,13 @@ import pytest
 
 from core import SolverSettings, Station
 from core.bridge.plate import PlateSpec
-from core.case import Case, identify_simulated, run_case
+from core.cases.case import Case, identify_simulated, run_case
 from core.errors import CaseError
 from core.identification import IdentificationSettings, NoiseSpec
-from core.measurements import (NOISE_NOTE, Records, identify_case_records, identify_records,
-                               measured_result_dict, read_records, records_from_simulation)
-from core.stations import check_layout
-from core.vehicle import SDOFVehicle
+from core.cases.measurements import (NOISE_NOTE, Records, identify_case_records, identify_records,
+    measured_result_dict, read_records, records_from_simulation)
+from core.responses.stations import check_layout
+from core.vehicles.vehicle import SDOFVehicle
 
 SLAB = PlateSpec(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
                  poisson_ratio=0.15, damping_ratio=0.02, n_modes=8, nx=12, ny=8)

@@ -4,8 +4,8 @@ import pytest
 
 from core import BeamSpec, Station
 from core.bridge.perturb import ModelError, ScaledModalModel, perturbed_spec
-from core.influence import influence_surface
-from core.presets import paper_slab
+from core.responses.influence import influence_surface
+from core.cases.presets import paper_slab
 
 BEAM = BeamSpec(length_m=25.0, flexural_rigidity_nm2=4.9e10, mass_per_length_kg_m=18358.0, n_modes=6)
 

@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from core import hermite
-from core.bridge.plate import PlateFE, PlateModel, PlateSpec
+from core.bridge import hermite
+from core.bridge.plate_fe import PlateFE
+from core.bridge.plate import PlateModel, PlateSpec
 
 SEED = dict(
     length_m=12.0,
@@ -421,12 +422,12 @@ def test_shapes_broadcast_and_scalars():
 
 
 def test_dense_and_arpack_eigen_paths_agree(monkeypatch):
-    from core.bridge import plate
+    from core.bridge import plate_fe
 
     fe = PlateFE(PlateSpec(**SEED, n_modes=8, nx=12, ny=8))
-    monkeypatch.setattr(plate, "_DENSE_MAX_DOFS", 10**9)
+    monkeypatch.setattr(plate_fe, "_DENSE_MAX_DOFS", 10**9)
     w_dense, phi_dense = fe.eigen(8)
-    monkeypatch.setattr(plate, "_DENSE_MAX_DOFS", 0)
+    monkeypatch.setattr(plate_fe, "_DENSE_MAX_DOFS", 0)
     w_arpack, phi_arpack = fe.eigen(8)
     np.testing.assert_allclose(w_arpack, w_dense, rtol=1e-9)
     # Same sign convention on both paths (the seed slab's low modes are not degenerate).

@@ -5,9 +5,10 @@ import pytest
 
 from core.bridge.plate import PlateSpec
 from core.errors import CaseError
-from core.road import RoughnessSpec, profile_from_samples
+from core.vehicles.roughness import RoughnessSpec
+from core.vehicles.road import profile_from_samples
 from core import SolverSettings, Station, simulate
-from core.vehicle import MovingForce, SDOFVehicle
+from core.vehicles.vehicle import MovingForce, SDOFVehicle
 
 SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
             poisson_ratio=0.15, damping_ratio=0.02)

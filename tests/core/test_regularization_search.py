@@ -1,6 +1,6 @@
 """The compiled regularisation searches choose what the plain computations they replaced choose.
 
-* the per-step method's GCV/L-curve sums (:func:`core._kernels.tikhonov_filter_sums`) against the
+* the per-step method's GCV/L-curve sums (:func:`core.identification._kernels.tikhonov_filter_sums`) against the
   filter-factor formulas written out in numpy;
 * the whole-crossing method's GCV search, which walks downhill on the coarse grid (from its middle)
   and then on the fine grid (from the coarse best) instead of scoring all 13 + 17 grid points: the
@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 
 from core import SolverSettings, Station, simulate
-from core import _kernels
+from core.identification import _kernels
 from core.bridge.plate import PlateSpec
 from core.identification import IdentificationSettings, NoiseSpec, identify, measurements_from_simulation
 from core.identification import crossing
-from core.kinematics import axle_paths
-from core.road import RoughnessSpec
-from core.vehicle import SDOFVehicle
+from core.vehicles.kinematics import axle_paths
+from core.vehicles.roughness import RoughnessSpec
+from core.vehicles.vehicle import SDOFVehicle
 
 STATIONS = [Station("S2", 6.0, 2.0), Station("S5", 6.0, 4.0)]
 

@@ -1,4 +1,4 @@
-"""Tests of core.road: roughness labels, the random profile's statistics, reproducibility,
+"""Tests of core.vehicles.road: roughness labels, the random profile's statistics, reproducibility,
 interpolation accuracy against the exact harmonic series, and user-given profiles."""
 import logging
 import math
@@ -8,17 +8,10 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from core import road
-from core.road import (
-    RoughnessSpec,
-    generate_profile,
-    harmonics,
-    profile_from_samples,
-    roughness_coefficient,
-    series_elevation,
-    smooth_profile,
-    theoretical_variance,
-)
+from core.vehicles import road, roughness
+from core.vehicles.roughness import (RoughnessSpec, harmonics, roughness_coefficient, series_elevation,
+    theoretical_variance)
+from core.vehicles.road import generate_profile, profile_from_samples, smooth_profile
 
 N0 = 1.0 / (2.0 * math.pi)
 AVERAGE = 20e-6
@@ -133,7 +126,7 @@ def test_bin_power_versus_textbook_midpoint_rule():
     h = harmonics(spec)
     dn = spec.delta_n
     a, b = h.frequencies - dn / 2, h.frequencies + dn / 2
-    midpoint_power = road.psd(h.frequencies, AVERAGE) * dn
+    midpoint_power = roughness.psd(h.frequencies, AVERAGE) * dn
     ratio = (h.amplitudes ** 2 / 2) / midpoint_power
     np.testing.assert_allclose(ratio, h.frequencies ** 2 / (a * b), rtol=1e-12)
     assert ratio[0] == pytest.approx(1.0 + 0.25 / 110.0, rel=1e-9)
@@ -211,13 +204,13 @@ def test_welch_psd_slope_and_level():
     band = (n >= 0.05) & (n <= 2.0)
     slope, intercept = np.polyfit(np.log(n[band]), np.log(p[band]), 1)
     assert slope == pytest.approx(-2.0, abs=0.1)
-    ratio = p[band] / road.psd(n[band], AVERAGE)
+    ratio = p[band] / roughness.psd(n[band], AVERAGE)
     assert np.mean(ratio) == pytest.approx(1.0, abs=0.05)
     for lo, hi in [(0.05, 0.2), (0.2, 0.8), (0.8, 2.0)]:
         sub = (n[band] >= lo) & (n[band] < hi)
         assert np.mean(ratio[sub]) == pytest.approx(1.0, abs=0.15)
     # Out of band the PSD is far below the in-band level.
-    assert np.mean(p[(n > 3.5) & (n < 9.0)]) < 1e-3 * road.psd(3.0, AVERAGE)
+    assert np.mean(p[(n > 3.5) & (n < 9.0)]) < 1e-3 * roughness.psd(3.0, AVERAGE)
 
 
 # --------------------------------------------------------------------------------------------
@@ -227,7 +220,7 @@ def test_same_seed_same_profile_different_seed_different():
     x = np.linspace(-30.0, 30.0, 3001)
     spec = RoughnessSpec(AVERAGE, seed=42)
     first = generate_profile(spec, -30, 30).elevation(x)
-    road._node_transform.cache_clear()
+    roughness._node_transform.cache_clear()
     again = generate_profile(RoughnessSpec(AVERAGE, seed=42), -30, 30).elevation(x)
     np.testing.assert_array_equal(first, again)
     other = generate_profile(RoughnessSpec(AVERAGE, seed=43), -30, 30).elevation(x)
@@ -240,7 +233,7 @@ def test_elevation_does_not_depend_on_the_interval_requested():
     windows = [(-20.0, 5.0), (-2.0, 40.0), (-2.0, 5.0), (-500.0, 700.0), (-2.0000001, 5.3)]
     results = []
     for lo, hi in windows:
-        road._node_transform.cache_clear()
+        roughness._node_transform.cache_clear()
         results.append(generate_profile(spec, lo, hi).evaluate(x))
     for elevation, slope in results[1:]:
         np.testing.assert_allclose(elevation, results[0][0], rtol=0, atol=1e-15)
@@ -251,7 +244,7 @@ def test_profile_is_antiperiodic_and_long_windows_warn(caplog):
     spec = RoughnessSpec(AVERAGE, seed=5)
     period = spec.repeat_length
     x = np.linspace(0.0, 10.0, 77)
-    with caplog.at_level(logging.WARNING, logger="core.road"):
+    with caplog.at_level(logging.WARNING, logger="core.vehicles.road"):
         profile = generate_profile(spec, 0.0, period + 10.0)
     assert any("repeat" in rec.message for rec in caplog.records)
     np.testing.assert_allclose(profile.elevation(x + period), -profile.elevation(x), atol=1e-12)
@@ -432,7 +425,7 @@ def test_fft_length_and_transform_match_scipy():
     """The road's FFT length rule and transform (numpy's) are scipy.fft's, to the bit."""
     import scipy.fft
 
-    from core.road import _next_fast_len, _node_transform
+    from core.vehicles.roughness import _next_fast_len, _node_transform
 
     assert all(_next_fast_len(n) == scipy.fft.next_fast_len(n) for n in range(1, 20001))
     assert all(_next_fast_len(n) == scipy.fft.next_fast_len(n) for n in (65537, 123457, 1000003))

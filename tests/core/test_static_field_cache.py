@@ -8,9 +8,11 @@ import pytest
 
 from core.bridge import cache
 from core.bridge.cache import cache_info, cache_key, clear_memory_cache, modal_model, static_field_key
-from core.bridge.plate import PlateField, PlateFE, PlateSpec
-from core.influence import clear_influence_cache, influence_surface
-from core.stations import Station
+from core.bridge.plate_field import PlateField
+from core.bridge.plate_fe import PlateFE
+from core.bridge.plate import PlateSpec
+from core.responses.influence import clear_influence_cache, influence_surface
+from core.responses.stations import Station
 
 SLAB = dict(length_m=12.0, width_m=8.0, thickness_m=0.3, density_kg_m3=2300.0, elastic_modulus_pa=2.1e11,
             poisson_ratio=0.15, damping_ratio=0.02)

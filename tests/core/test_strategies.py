@@ -7,11 +7,12 @@ import pytest
 from core.bridge.beam import BeamSpec
 from core.errors import CaseError
 from core.identification import (IdentificationSettings, Solution, Strategy, get_strategy, identify,
-                                 measurements_from_simulation, register, strategy_names)
+    measurements_from_simulation, register, strategy_names)
 from core.identification.registry import unregister
-from core.kinematics import axle_entry_exit_s, axle_paths, crossing_duration_s, max_axles_on_span, span_interval_s
+from core.vehicles.kinematics import (axle_entry_exit_s, axle_paths, crossing_duration_s, max_axles_on_span,
+    span_interval_s)
 from core import SolverSettings, Station, simulate
-from core.vehicle import DEFAULT_TRUCK, MovingForce, RigidBodyVehicle
+from core.vehicles.vehicle import DEFAULT_TRUCK, MovingForce, RigidBodyVehicle
 
 
 def test_builtin_strategies_are_registered_in_order():

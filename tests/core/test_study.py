@@ -3,7 +3,7 @@ weighed to be classified, in the study's JSON and its markdown (the CLI's output
 import numpy as np
 import pytest
 
-from core.study import _classify, study_markdown
+from core.studies.accuracy import _classify, study_markdown
 
 
 def _rows(n_trucks: int, seed: int = 0) -> list[dict]:

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from core import traffic
-from core.kinematics import max_axles_on_span
+from core.vehicles import traffic
+from core.vehicles.kinematics import max_axles_on_span
 
 
 def _core_vehicle(v: dict):

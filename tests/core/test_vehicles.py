@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 
 from core.bridge.beam import BeamSpec
-from core.road import profile_from_samples
+from core.vehicles.road import profile_from_samples
 from core import SolverSettings, Station, simulate
-from core.vehicle import (DEFAULT_HALF_CAR, DEFAULT_TRUCK, GRAVITY_M_S2, MovingForce, QuarterCar,
-                          RigidBodyVehicle, SDOFVehicle)
+from core.vehicles.vehicle import (DEFAULT_HALF_CAR, DEFAULT_TRUCK, GRAVITY_M_S2, MovingForce, QuarterCar,
+    RigidBodyVehicle, SDOFVehicle)
 
 
 def all_kinds(**placement):
@@ -111,7 +111,7 @@ def test_acceleration_moves_the_axles():
 
 def test_independent_wheel_tracks():
     """Same profile under both wheels by default; independent tracks give each path its own road."""
-    from core.road import RoughnessSpec
+    from core.vehicles.roughness import RoughnessSpec
 
     spec = dict(phi0_m3=20e-6, seed=4)
     vehicle = QuarterCar(sprung_mass_kg=4500.0, unsprung_mass_kg=500.0, suspension_stiffness_n_m=1e6,
@@ -144,7 +144,7 @@ def test_a_decelerating_vehicle_stops_and_never_reverses():
 
 
 def test_max_axles_on_span_counts_overlaps():
-    from core.kinematics import max_axles_on_span
+    from core.vehicles.kinematics import max_axles_on_span
 
     truck = RigidBodyVehicle(kind="truck", speed_m_s=10.0, start_position_m=0.0, **DEFAULT_TRUCK)
     assert max_axles_on_span([truck], 20.0) == 3

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CaseError
-from .identification import IdentificationSettings, Measurements, identify, measurements_from_simulation
-from .kinematics import axle_paths, on_span, span_interval_s
-from .results import SimulationResult
-from .stations import check_layout
+from ..errors import CaseError
+from ..identification import IdentificationSettings, Measurements, identify, measurements_from_simulation
+from ..vehicles.kinematics import axle_paths, on_span, span_interval_s
+from ..simulation.results import SimulationResult
+from ..responses.stations import check_layout
 
 CHANNELS = {"deflection": "m", "strain": "-", "acceleration": "m/s2"}
 #: Units accepted in a header's brackets, per column kind, with the factor to the SI unit.
@@ -41,7 +41,7 @@ _TIME_HEADER = re.compile(r"^\s*time\s*(?:\[([^\]]*)\])?\s*$")
 class Records:
     """Measured channels on one time axis: ``channels[(station, channel)]`` → (n_t,).
 
-    ``hits`` are the axle detectors' hit times, one :class:`~core.detectors.DetectorHits` per vehicle
+    ``hits`` are the axle detectors' hit times, one :class:`~core.field.detectors.DetectorHits` per vehicle
     (``# hit,VEHICLE,AXLE,X_M,TIME_S`` lines in the CSV).
     """
 
@@ -169,7 +169,7 @@ HIT_PREFIX = "# hit,"
 
 def _read_hits(lines: Sequence[str]) -> tuple:
     """Detector hits from ``# hit,`` comment lines, grouped per vehicle (vehicles numbered from 0)."""
-    from .detectors import DetectorHits
+    from ..field.detectors import DetectorHits
 
     found: dict[int, list[tuple[int, float, float]]] = {}
     for n, line in enumerate(lines, start=1):
@@ -202,7 +202,7 @@ def _read_hits(lines: Sequence[str]) -> tuple:
 
 def write_records(records: Records, path: str | Path) -> Path:
     """Write a measurements CSV atomically (full precision)."""
-    from .fileio import atomic_write
+    from ..fileio import atomic_write
 
     def write(fh):  # a binary file handle
         keys = list(records.channels)
@@ -224,7 +224,7 @@ def write_records(records: Records, path: str | Path) -> Path:
 def records_from_simulation(result: SimulationResult, settings: IdentificationSettings, hits=()) -> Records:
     """What the sensors of a simulated run would have recorded, noise included (seeded).
 
-    ``hits``: the axle detectors' hits (:func:`core.detectors.simulate_hits`), kept with the records.
+    ``hits``: the axle detectors' hits (:func:`core.field.detectors.simulate_hits`), kept with the records.
     """
     meas = measurements_from_simulation(result, settings)
     channels = {(n, settings.response): v for n, v in meas.responses.items()}
@@ -275,7 +275,7 @@ def identify_records(bridge, stations, vehicles, records: Records, settings: Ide
     _check_names(stations, settings, bridge)
     measurements = records.measurements(settings)
     if kinematics is not None and kinematics.source == "detectors":
-        from .field import detector_paths
+        from ..field.model import detector_paths
 
         if not records.hits:
             raise CaseError("identification.kinematics", "detector kinematics need detector hits in the records "
@@ -288,7 +288,7 @@ def identify_records(bridge, stations, vehicles, records: Records, settings: Ide
         paths = axle_paths(vehicles, records.time_s)
     _check_coverage(paths, vehicles, records.time_s, bridge.length_m)
     if influence_lines is not None:
-        from .field import identify_with_lines
+        from ..field.model import identify_with_lines
 
         return identify_with_lines(bridge.length_m, bridge.width_m, stations, measurements, paths, settings,
                                    influence_lines), paths
@@ -296,7 +296,7 @@ def identify_records(bridge, stations, vehicles, records: Records, settings: Ide
 
 
 def identify_case_records(bridge, case, records: Records):
-    """Identify a case's axle loads from measured records, as :func:`core.case.identify_simulated`
+    """Identify a case's axle loads from measured records, as :func:`core.cases.case.identify_simulated`
     does from a simulation: the case's ``solver.strain_formula`` says how strains are formed."""
     if case.identification is None:
         raise CaseError("identification", "the case needs an 'identification' block")
@@ -316,7 +316,7 @@ def measured_result_dict(bridge, records: Records, ident, paths, vehicles) -> di
     The identification block's ``noise`` is null (the case's noise block is not applied to
     measured records), with ``noise_note`` saying so.
     """
-    from .results import RESULT_SCHEMA, identification_summary
+    from ..simulation.results import RESULT_SCHEMA, identification_summary
 
     axles = [{"vehicle": p.vehicle, "axle": p.axle, "position_x": p.position_x_m.tolist(),
               "lateral_position": float(vehicles[p.vehicle].lateral_position_m)} for p in paths]
@@ -339,17 +339,17 @@ def identify_case(case, records: Records, cache_dir=None) -> dict:
 
     The one path the CLI (``axleload identify``) and the web service's identify jobs share.
     """
-    from .bridge.cache import modal_model
+    from ..bridge.cache import modal_model
 
     if case.identification is None:  # before the modes are built
         raise CaseError("identification", "the case needs an 'identification' block")
-    from .field import build_model, kinematics_report, model_label
+    from ..field.model import build_model, kinematics_report, model_label
 
     # Measured data has no simulated truth: the case's bridge, with the identification model's
     # changes if any, is the model.
     model = case.identification_model
     if model is not None and model.influence_lines is not None:
-        from .field import SpanOnly
+        from ..field.model import SpanOnly
 
         spec_bridge = modal_model(case.bridge, cache_dir=cache_dir)
         bridge = SpanOnly(spec_bridge.length_m, spec_bridge.width_m)
@@ -362,7 +362,7 @@ def identify_case(case, records: Records, cache_dir=None) -> dict:
                       "note": "measured records: the model is the case's bridge" + (
                           "" if model is None else " with identification.model applied")}
     if case.kinematics is not None and case.kinematics.source == "detectors":
-        from .detectors import estimate
+        from ..field.detectors import estimate
 
         block["kinematics"] = kinematics_report(case.vehicles, [estimate(h) for h in records.hits], case.kinematics,
                                                 true_known=False)

@@ -6,7 +6,7 @@ Three things separate a field installation from the idealised inverse problem:
    specification and/or perturbation factors (:class:`~core.bridge.perturb.ModelError`) of the
    simulated one. Without it the identification uses the simulating model itself, and every
    result says so in words.
-2. **Axle paths come from axle detectors** (:class:`KinematicsSpec`, :mod:`core.detectors`): speed,
+2. **Axle paths come from axle detectors** (:class:`KinematicsSpec`, :mod:`core.field.detectors`): speed,
    acceleration and spacings estimated from hit times; the lateral position is the vehicle's lane
    as the case states it.
 3. **Calibration with a known truck** (:func:`calibrate`): from crossings of vehicles whose static
@@ -26,14 +26,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import calibration as cal
-from .bridge.base import ModalModel
-from .bridge.cache import modal_model
-from .bridge.perturb import ModelError, ScaledModalModel, perturbed_spec
+from ..bridge.base import ModalModel
+from ..bridge.cache import modal_model
+from ..bridge.perturb import ModelError, ScaledModalModel, perturbed_spec
 from .detectors import DetectorHits, DetectorSpec, KinematicsEstimate, estimate, simulate_hits
-from .errors import CaseError
-from .identification import IdentificationSettings, Measurements, build_problem, identify, measurements_from_simulation
-from .kinematics import AxlePath, axle_entry_exit_s, axle_paths
-from .solver import simulate
+from ..errors import CaseError
+from ..identification import (IdentificationSettings, Measurements, build_problem, identify,
+    measurements_from_simulation)
+from ..vehicles.kinematics import AxlePath, axle_entry_exit_s, axle_paths
+from ..simulation.solver import simulate
 
 log = logging.getLogger(__name__)
 
@@ -81,7 +82,7 @@ class IdentificationModel:
     calibration : CalibrationSpec or None
         Calibrate the model with these known vehicles before identifying.
     influence_lines : dict or None
-        Station name → list of :class:`~core.calibration.InfluenceLine` (one per lane): identify
+        Station name → list of :class:`~core.field.calibration.InfluenceLine` (one per lane): identify
         through these lines alone, with no modes (``inertia`` must be "none").
     source : str or None
         Where the model came from, in words (a calibrated model file's name).
@@ -101,7 +102,7 @@ class IdentificationModel:
 
 def model_label(model: IdentificationModel | None, calibrated: bool = False) -> str:
     """The identification model in words, for results and tables."""
-    from .results import MODEL_NOT_GIVEN
+    from ..simulation.results import MODEL_NOT_GIVEN
 
     if model is None or model.is_simulating_model:
         return MODEL_NOT_GIVEN
@@ -151,7 +152,7 @@ def detector_paths(vehicles: Sequence, time_s: np.ndarray, hits: Sequence[Detect
 def kinematics_report(vehicles: Sequence, estimates: Sequence[KinematicsEstimate] | None, spec: KinematicsSpec,
                       true_known: bool = True) -> dict:
     """The kinematics block of a result: the source, and estimated next to true speed and spacings."""
-    from .results import KINEMATICS_EXACT
+    from ..simulation.results import KINEMATICS_EXACT
 
     if spec.source == "exact" or estimates is None:
         return {"source": "exact", "label": KINEMATICS_EXACT}
@@ -272,7 +273,7 @@ class CalibrationResult:
     residual_percent : float
         Misfit of the low-passed records by the calibrated model's static response to the known loads.
     influence_lines : dict
-        Station → list of :class:`~core.calibration.InfluenceLine`.
+        Station → list of :class:`~core.field.calibration.InfluenceLine`.
     error : ModelError
         The model error after calibration (the input error combined with the factors found).
     runs : int
@@ -502,7 +503,7 @@ def calibrate_case(case, records=None, cache_dir=None) -> CalibrationResult:
 
     Without ``records`` each of the case's vehicles crosses the case's (true) bridge alone, with the
     case's road, stations, kinematics and noise (:func:`calibration_runs`); with ``records``
-    (:class:`core.measurements.Records` of one crossing by the case's vehicles) those are used, the
+    (:class:`core.cases.measurements.Records` of one crossing by the case's vehicles) those are used, the
     axle paths from the records' detector hits when the kinematics are "detectors", else from the
     case's vehicles.
     """

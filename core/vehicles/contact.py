@@ -103,7 +103,7 @@ def _pieces(u0, u1, n_el, le, elems, integrals):
 
 @njit(cache=True)
 def plate_patch_average(blocks, nx, ny, length, width, x, y, a, b, out):
-    """Exact patch averages of a bicubic field at points (see :class:`core.influence._PlateField`).
+    """Exact patch averages of a bicubic field at points (see :class:`core.responses.influence._PlateField`).
 
     ``blocks[ex * ny + ey]`` holds the 16 coefficients of element (ex, ey) (row-major 4 × 4);
     points off the deck give 0. The average is over the whole patch ``a × b`` (m): the part beyond a

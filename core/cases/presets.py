@@ -2,7 +2,7 @@
 
 Every preset is a plain case-file dictionary (the JSON users write, :func:`preset`), so it runs
 through exactly the same validation and engine as a user's own case; :func:`case` gives the same
-preset as the engine's :class:`~core.case.Case` (a test checks that it equals what the case-file
+preset as the engine's :class:`~core.cases.case.Case` (a test checks that it equals what the case-file
 schema makes of the dictionary). All four stations of the paper's Table 1 are
 always simulated; the preset's ``identification.stations`` says which ones are used, so presets that
 differ only in the station (or in noise, or in inertia handling) share one simulation.
@@ -84,7 +84,7 @@ PAPER_TWO_VEHICLES = {0: (5.15, 20.62), 1: (3.62, 17.09)}
 
 def paper_slab(n_modes: int = 20, nx: int = 48, ny: int = 32):
     """The paper's slab as an engine :class:`~core.bridge.plate.PlateSpec` (from the baseline preset)."""
-    from .bridge.plate import PlateSpec
+    from ..bridge.plate import PlateSpec
 
     b = _BASELINE["bridge"]
     return PlateSpec(length_m=b["length"], width_m=b["width"], thickness_m=b["thickness"],
@@ -173,22 +173,22 @@ _PRESET_KEYS = {
 def _keys(block: dict, kind: str) -> dict:
     unknown = set(block) - _PRESET_KEYS[kind]
     if unknown:
-        raise ValueError(f"{kind}: keys {sorted(unknown)} are not converted by core.presets.case_from_dict")
+        raise ValueError(f"{kind}: keys {sorted(unknown)} are not converted by core.cases.presets.case_from_dict")
     return block
 
 
 def case_from_dict(data: dict):
     """A preset-style case dictionary (:func:`preset`, possibly with :func:`set_path` overrides) as a
-    :class:`~core.case.Case`: a plate bridge, SDOF vehicles, a named roughness, the paper's stations,
+    :class:`~core.cases.case.Case`: a plate bridge, SDOF vehicles, a named roughness, the paper's stations,
     solver and identification blocks. Anything else is refused (``ValueError``): general case files
     go through the case-file schema."""
-    from .bridge.plate import PlateSpec
+    from ..bridge.plate import PlateSpec
     from .case import Case
-    from .identification import IdentificationSettings, NoiseSpec
-    from .road import RoughnessSpec, roughness_coefficient
-    from .solver import SolverSettings
-    from .stations import Station
-    from .vehicle import SDOFVehicle
+    from ..identification import IdentificationSettings, NoiseSpec
+    from ..vehicles.roughness import RoughnessSpec, roughness_coefficient
+    from ..simulation.solver import SolverSettings
+    from ..responses.stations import Station
+    from ..vehicles.vehicle import SDOFVehicle
 
     _keys(data, "case")
     b = _keys(data["bridge"], "bridge")
@@ -224,5 +224,5 @@ def case_from_dict(data: dict):
 
 
 def case(name: str):
-    """A preset as an engine :class:`~core.case.Case` (see :func:`case_from_dict`)."""
+    """A preset as an engine :class:`~core.cases.case.Case` (see :func:`case_from_dict`)."""
     return case_from_dict(preset(name))

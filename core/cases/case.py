@@ -5,12 +5,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .bridge.cache import modal_model
-from .identification import IdentificationSettings, identify, measurements_from_simulation
-from .kinematics import axle_paths
-from .results import SimulationResult
-from .solver import SolverSettings, simulate
-from .stations import Station
+from ..bridge.cache import modal_model
+from ..identification import IdentificationSettings, identify, measurements_from_simulation
+from ..vehicles.kinematics import axle_paths
+from ..simulation.results import SimulationResult
+from ..simulation.solver import SolverSettings, simulate
+from ..responses.stations import Station
 
 
 @dataclass(frozen=True)
@@ -27,9 +27,9 @@ class Case:
     settings : SolverSettings
     identification : IdentificationSettings or None
         When given, the axle loads are identified from the simulated records (with noise).
-    identification_model : core.field.IdentificationModel or None
+    identification_model : core.field.model.IdentificationModel or None
         The model the identification uses; None: the simulating model itself (no model error).
-    kinematics : core.field.KinematicsSpec or None
+    kinematics : core.field.model.KinematicsSpec or None
         Where the axle paths come from; None: the simulation's exact paths.
     """
 
@@ -63,6 +63,6 @@ def identify_simulated(bridge, case: Case, result: SimulationResult, cache_dir=N
         settings = replace(case.identification, strain_formula=case.settings.strain_formula)
         measurements = measurements_from_simulation(result, settings)
         return identify(bridge, case.stations, measurements, axle_paths(case.vehicles, result.time_s), settings)
-    from .field import identify_case_simulated, with_report
+    from ..field.model import identify_case_simulated, with_report
 
     return with_report(identify_case_simulated(bridge, case, result, cache_dir=cache_dir))

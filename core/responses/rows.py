@@ -24,9 +24,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .bridge.base import ModalModel, station_row_kind
-from .bridge.plate import PlateModel
-from .contact import DEFAULT_PATCH, ContactPatch
+from ..bridge.base import ModalModel, station_row_kind
+from ..bridge.plate import PlateModel
+from ..vehicles.contact import DEFAULT_PATCH, ContactPatch
 from .influence import check_options, influence_matrix, influence_surfaces, static_field
 from .stations import Station, station_point
 
@@ -52,7 +52,7 @@ def static_correction(bridge: ModalModel, fields: Sequence[tuple[Station, str]],
     """Static response of the truncated modes at stations: ``Σ_c P_c (IS_static − IS_modal)(x_c)``.
 
     The modes carry point loads (their forcing is ``φ(x_c)·P``); the static term is the wheel's load
-    over its contact patch where that matters (strain on a plate, :mod:`core.contact`), so that the
+    over its contact patch where that matters (strain on a plate, :mod:`core.vehicles.contact`), so that the
     records' quasi-static part is exactly ``Σ_c P_c IS_static``, the model identification inverts.
 
     Parameters

@@ -1,10 +1,10 @@
 """A COST 323 accuracy study over simulated traffic, in a stated field-realistic setting.
 
-The study simulates a population of trucks (:mod:`core.traffic`) crossing the **true** bridge one at a
+The study simulates a population of trucks (:mod:`core.vehicles.traffic`) crossing the **true** bridge one at a
 time, identifies each from what an installation records (noisy station records, a few
 accelerometers, axle-detector kinematics) through the **identification model** (not the truth,
 calibrated once with a documented truck of known weight), and reports the accuracy the way B-WIM
-does: the COST 323 class (:mod:`core.cost323`) for gross vehicle weight, groups of axles, single
+does: the COST 323 class (:mod:`core.field.cost323`) for gross vehicle weight, groups of axles, single
 axles and axles of a group, the time-varying axle-force error, and the same for conventional B-WIM
 (Moses, no inertia term) on the same records.
 
@@ -26,16 +26,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import cost323
-from .bridge.cache import modal_model
-from .bridge.perturb import ModelError
-from .field import (CalibrationSpec, IdentificationModel, KinematicsSpec, build_model, calibrate, calibration_runs,
-                    model_label, simulated_paths, whole_bridge_motion_in_model)
-from .identification import IdentificationSettings, identify, measurements_from_simulation
-from .metrics import error_percent
-from .road import RoughnessSpec
-from .solver import SolverSettings, simulate
-from .traffic import draw_trucks
+from ..field import cost323
+from ..bridge.cache import modal_model
+from ..bridge.perturb import ModelError
+from ..field.model import (CalibrationSpec, IdentificationModel, KinematicsSpec, build_model, calibrate,
+    calibration_runs, model_label, simulated_paths, whole_bridge_motion_in_model)
+from ..identification import IdentificationSettings, identify, measurements_from_simulation
+from ..simulation.metrics import error_percent
+from ..vehicles.roughness import RoughnessSpec
+from ..simulation.solver import SolverSettings, simulate
+from ..vehicles.traffic import draw_trucks
 
 log = logging.getLogger(__name__)
 
@@ -296,8 +296,8 @@ def error_histogram(study: dict, key: str = "best", field_name: str = "gross_per
 def default_setting(bridge, stations, roughness_m3: float, noise_level: float = 0.02,
                     calibration_vehicle=None, realistic: bool = True) -> StudySetting:
     """The study's default: the realistic setting of docs/accuracy.md on the given bridge and stations."""
-    from .detectors import DetectorSpec
-    from .identification import NoiseSpec
+    from ..field.detectors import DetectorSpec
+    from ..identification import NoiseSpec
 
     names = tuple(s.name for s in stations)
     settings = IdentificationSettings(stations=names, method="crossing", inertia="sensors",
@@ -325,7 +325,7 @@ REALISTIC_DESCRIPTION = ("true bridge: the baseline slab with 3 % damping; model
 def calibration_truck(speed_m_s: float = 5.0, lateral_position_m: float = 2.0):
     """The documented calibration truck: the default 3-axle truck (steer + tandem, 4.2 m and 1.3 m, about
     22.9 t), 1.8 m track, at a crawl (5 m/s) in the slow lane, starting 10 m before the bridge."""
-    from .vehicle import DEFAULT_TRUCK, RigidBodyVehicle
+    from ..vehicles.vehicle import DEFAULT_TRUCK, RigidBodyVehicle
 
     return RigidBodyVehicle(speed_m_s=speed_m_s, lateral_position_m=lateral_position_m, start_position_m=-10.0,
                             track_m=1.8, **DEFAULT_TRUCK)
@@ -334,9 +334,9 @@ def calibration_truck(speed_m_s: float = 5.0, lateral_position_m: float = 2.0):
 def baseline_setting(noise_level: float = 0.02, realistic: bool = True, calibrated: bool = True) -> StudySetting:
     """The study's default: the baseline preset's slab (3 % damping: the truth) and its four stations,
     average road, in the realistic setting, calibrated with one crawl run of the calibration truck."""
-    from . import presets
-    from .road import roughness_coefficient
-    from .stations import Station
+    from ..cases import presets
+    from ..vehicles.roughness import roughness_coefficient
+    from ..responses.stations import Station
 
     truth = dataclasses.replace(presets.paper_slab(), damping_ratio=0.03)
     stations = tuple(Station(n, x, y) for n, (x, y) in presets.STATIONS.items())
@@ -347,7 +347,7 @@ def baseline_setting(noise_level: float = 0.02, realistic: bool = True, calibrat
 def setting_from_case(case) -> StudySetting:
     """A study setting from a core case: its bridge (the truth), stations, road class, identification
     settings, identification model (with its calibration runs) and kinematics; the vehicles are not used."""
-    from .errors import CaseError
+    from ..errors import CaseError
 
     if case.identification is None:
         raise CaseError("identification", "an accuracy study needs an 'identification' block")

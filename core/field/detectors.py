@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 
 log = logging.getLogger(__name__)
 
@@ -127,7 +127,7 @@ class KinematicsEstimate:
 def simulate_hits(vehicles: Sequence, spec: DetectorSpec) -> list[DetectorHits]:
     """Hit times each vehicle's axles would produce on the detectors.
 
-    ``vehicles`` are :class:`core.vehicle.Vehicle` objects; an axle that never reaches a detector
+    ``vehicles`` are :class:`core.vehicles.vehicle.Vehicle` objects; an axle that never reaches a detector
     (a vehicle that stops before it) has no hit (NaN).
     """
     rng = np.random.default_rng(spec.seed)

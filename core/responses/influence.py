@@ -35,7 +35,7 @@ Two ways of computing it are offered.
     ``n⁻³``, the strain error like ``n⁻¹``.
 
 The bridge's own inertia and damping responses, and the static correction of the solver's station
-records, are in :mod:`core.responses`.
+records, are in :mod:`core.responses.rows`.
 
 Units are SI throughout; deflections and loads are downward positive, strain is the bottom-fibre
 longitudinal strain, tension positive (see :mod:`core.bridge.base`).
@@ -51,10 +51,11 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from . import contact
-from .bridge import cache as modes_cache
-from .bridge.base import ModalModel
-from .stations import Station, on_deck, station_point
+from ..vehicles import contact
+from ..bridge import cache as modes_cache
+from ..bridge.base import ModalModel
+from .stations import Station, station_point
+from ..bridge.deck import on_deck
 
 __all__ = [
     "InfluenceSurface",
@@ -87,7 +88,7 @@ def _flat_points(x, y) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
 
 
 class _PatchAveraged:
-    """A field averaged over a wheel's contact patch centred on each load point (see :mod:`core.contact`).
+    """A field averaged over a wheel's contact patch centred on each load point (see :mod:`core.vehicles.contact`).
 
     A field that can average itself exactly (``patch_average``, the plate's bicubic field) does;
     any other is averaged by Gauss quadrature over the patch.
@@ -132,7 +133,7 @@ class InfluenceSurface:
         Deck extent (m); ``width_m = 0`` for a beam (``y`` ignored).
     contact_patch : ContactPatch or None
         The tyre patch each value is averaged over (strain on a deck with a width only; see
-        :mod:`core.contact`); None: point loads.
+        :mod:`core.vehicles.contact`); None: point loads.
     """
 
     station: Station
@@ -298,7 +299,7 @@ def influence_surface(bridge: ModalModel, station: Station, response: str = "def
     contact_patch : ContactPatch or None
         Tyre contact patch the load is spread over. Used for strain on a deck with a width, where
         a point load's strain is singular and a point value would depend on the mesh
-        (:mod:`core.contact`); deflection and beams stay point-load quantities. None: point loads.
+        (:mod:`core.vehicles.contact`); deflection and beams stay point-load quantities. None: point loads.
 
     Returns
     -------

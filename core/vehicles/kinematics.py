@@ -1,7 +1,7 @@
 """Where each axle is and when it is on the span: the one home of the axle kinematics.
 
 A vehicle moves along +x with a constant acceleration from ``start_position_m`` (its front axle at
-t = 0) and never reverses (:class:`~core.vehicle.Vehicle`); axle ``a`` rides ``offset_a`` metres
+t = 0) and never reverses (:class:`~core.vehicles.vehicle.Vehicle`); axle ``a`` rides ``offset_a`` metres
 behind the front axle. Everything here follows from those two facts, so the solver (how long to
 simulate), the identification (which axles are loaded, how many at once) and the field workflow
 (whether records cover a crossing at all) share one answer.
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 from .vehicle import LinearVehicle, Vehicle
 
 __all__ = ["AxlePath", "axle_paths", "axle_entry_exit_s", "crossing_duration_s", "max_axles_on_span",

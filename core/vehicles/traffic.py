@@ -131,7 +131,7 @@ class Truck:
         return float(sum(self.axle_loads_n))
 
     def core_vehicle(self):
-        """The engine's :class:`~core.vehicle.RigidBodyVehicle` of this truck."""
+        """The engine's :class:`~core.vehicles.vehicle.RigidBodyVehicle` of this truck."""
         return core_vehicle(self.vehicle)
 
     def to_dict(self) -> dict:
@@ -142,7 +142,7 @@ class Truck:
 
 
 def core_vehicle(v: dict):
-    """A case-file truck entry (as :func:`truck_vehicle` writes it) as a :class:`~core.vehicle.RigidBodyVehicle`."""
+    """A case-file truck entry (as :func:`truck_vehicle` writes it) as a :class:`~core.vehicles.vehicle.RigidBodyVehicle`."""
     from .vehicle import RigidBodyVehicle
 
     return RigidBodyVehicle(

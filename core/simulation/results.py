@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .fileio import atomic_write
+from ..fileio import atomic_write
 
 
 RESULT_SCHEMA = "axleload.result/1"

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import on_span
+from ..vehicles.kinematics import on_span
 
 #: COST 323 accuracy classes: name → (gross weight, single axle) tolerance, ± %.
 COST323_CLASSES = (("A(5)", 5.0, 8.0), ("B+(7)", 7.0, 11.0), ("B(10)", 10.0, 15.0), ("C(15)", 15.0, 20.0),

@@ -1,10 +1,10 @@
 """The coupled vehicle–bridge interaction solver.
 
 The bridge enters only through its modes (``q̈_j + 2ξ_jω_j q̇_j + ω_j² q_j = Σ_c φ_j(x_c, y_c) P_c``),
-the vehicles through their linear matrices (:mod:`core.vehicle`), the road through its profile
-(:mod:`core.road`). The state-independent parts of the problem (where every contact is, the mode
+the vehicles through their linear matrices (:mod:`core.vehicles.vehicle`), the road through its profile
+(:mod:`core.vehicles.road`). The state-independent parts of the problem (where every contact is, the mode
 shapes and slopes there, the road under it) are evaluated once for every step and half step with
-vectorised calls; the step loop itself is compiled (:mod:`core._kernels`).
+vectorised calls; the step loop itself is compiled (:mod:`core.simulation._kernels`).
 
 Integrators
 -----------
@@ -27,15 +27,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _kernels, stability
-from .bridge.base import ModalModel
-from .contact import DEFAULT_PATCH, ContactPatch
-from .errors import CaseError
-from .kinematics import crossing_duration_s
-from .responses import static_correction, station_rows
+from ..bridge.base import ModalModel
+from ..vehicles.contact import DEFAULT_PATCH, ContactPatch
+from ..errors import CaseError
+from ..vehicles.kinematics import crossing_duration_s
+from ..responses.rows import static_correction, station_rows
 from .results import AxleResult, SimulationResult, StationResponse
-from .road import RoadProfile, RoughnessSpec, generate_profile
-from .stations import Station, check_layout
-from .vehicle import LinearVehicle, Vehicle
+from ..vehicles.road import RoadProfile, generate_profile
+from ..vehicles.roughness import RoughnessSpec
+from ..responses.stations import Station, check_layout
+from ..vehicles.vehicle import LinearVehicle, Vehicle
 
 log = logging.getLogger(__name__)
 
@@ -63,7 +64,7 @@ class SolverSettings:
         Release a wheel whose force would turn negative (P = 0) and repeat the step.
     contact_patch : ContactPatch or None
         Tyre contact patch of every wheel for the static strain of a plate (the point-load strain
-        under a wheel is singular; :mod:`core.contact`); None: point loads.
+        under a wheel is singular; :mod:`core.vehicles.contact`); None: point loads.
     static_correction : bool
         Add the static response of the modes left out (mode-acceleration method) to the station
         deflections and strains: ``Σ_c P_c · (IS_static − IS_modal)`` at each contact. Truncated modes

@@ -1,6 +1,6 @@
 """The paper's Table 2 reproduced (and the data behind its figures): a study that returns data.
 
-Every row of the paper's Table 2 is a preset (:mod:`core.presets`), run for deflection and for
+Every row of the paper's Table 2 is a preset (:mod:`core.cases.presets`), run for deflection and for
 strain, identified with the paper's method and with the project's best one (``"crossing"``). A
 single road realisation makes the no-inertia error in particular swing by a factor of three from
 seed to seed, so each row is the **mean over several road and noise seeds** (``seeds``); the
@@ -27,15 +27,15 @@ from pathlib import Path
 
 import numpy as np
 
-from . import presets
-from .bridge.cache import modal_model
-from .case import identify_simulated
-from .fileio import atomic_write, write_json_atomic
-from .influence import influence_surface
-from .metrics import axle_errors
-from .results import KINEMATICS_EXACT, MODEL_NOT_GIVEN
-from .responses import inertia_response
-from .solver import simulate
+from ..cases import presets
+from ..bridge.cache import modal_model
+from ..cases.case import identify_simulated
+from ..fileio import atomic_write, write_json_atomic
+from ..responses.influence import influence_surface
+from ..simulation.metrics import axle_errors
+from ..simulation.results import KINEMATICS_EXACT, MODEL_NOT_GIVEN
+from ..responses.rows import inertia_response
+from ..simulation.solver import simulate
 
 log = logging.getLogger(__name__)
 

@@ -1,0 +1,5 @@
+"""Studies that run many cases and return data: the paper's Table 2 and the accuracy study over
+simulated traffic (COST 323).
+
+The top layer below the public API: it may import any engine package.
+"""
