@@ -27,6 +27,7 @@ LAYERS = [
     ("identification", {"core.identification"}),
     ("field", {"core.field"}),
     ("cases", {"core.cases"}),
+    ("weigh-in-motion", {"core.wim"}),
     ("studies", {"core.studies"}),
     ("public API", {"core", "core.warm"}),
 ]
