@@ -1,0 +1,277 @@
+"""Weighing one event: every vehicle on the span identified together, with 95 % intervals.
+
+An event is a stretch of record (its window) and the vehicles that crossed during it, each with
+its axle paths over the window's samples (from detector hits or from the records, see
+:mod:`core.wim.axles`). All of them are identified in one problem, so that side-by-side and
+following vehicles share the records the way they shared the bridge:
+
+* the **best method** (the whole-crossing method, :mod:`core.identification.crossing`, with the
+  inertia term from the accelerometers when the installation has them) gives time-varying axle
+  forces and static axle weights;
+* **Moses' method** (conventional B-WIM, no inertia term) gives static axle weights as well.
+
+Intervals
+---------
+A static weight is a least-squares estimate ``W = (AᵀA)⁻¹ Aᵀ b`` over every sample and station
+of the window. Its covariance is not ``σ² (AᵀA)⁻¹``: the residual ``r = b − A W`` is far from
+white (the vehicles' and the bridge's vibration, the model's error and the slow part of the noise
+are correlated over many samples), and treating its samples as independent gives intervals several
+times too narrow. We use the heteroscedasticity- and autocorrelation-consistent (HAC) "sandwich"
+of Newey & West (1987),
+
+    C = (AᵀA)⁻¹ (Σ_l Γ_l) (AᵀA)⁻¹,   Γ_l = Σ_t g_t g_{t−l}ᵀ,   g_t = Σ_s A_{t,s}ᵀ r_{t,s},
+
+whose middle, the long-run sum of the scores ``g``, is estimated by pre-whitening with a VAR(1)
+filter and a Bartlett kernel on the innovations with Andrews' (1991) plug-in bandwidth (Andrews &
+Monahan 1992), so that a residual correlated over longer spans widens the interval accordingly. An optional relative model uncertainty (for instance what a calibration
+left: its residual) adds ``(u·W)²`` to each variance. A 95 % interval is ``W ± 1.96 √C_aa``; group
+and gross weights sum the axles' covariance (``1ᵀ C 1``). The intervals speak of the static weight
+the records determine through this model; they are not a COST 323 accuracy class.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import CaseError
+from ..identification import IdentificationSettings, Measurements, build_problem, identify
+from ..identification.problem import GROUP_SPACING_M
+from ..vehicles.kinematics import AxlePath
+
+#: Two-sided 95 % quantile of the standard normal distribution.
+Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class EventVehicle:
+    """What weighing needs to know of one vehicle of an event.
+
+    Attributes
+    ----------
+    paths : list of AxlePath
+        The vehicle's axles over the event window's samples, front axle first (``vehicle`` fields
+        are renumbered by :func:`weigh_event`).
+    axle_spacings_m : tuple of float
+        Spacing of each consecutive pair of axles (m); groups (tandem, tridem) are axles closer than
+        :data:`core.identification.problem.GROUP_SPACING_M`.
+    """
+
+    paths: tuple[AxlePath, ...]
+    axle_spacings_m: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class VehicleWeights:
+    """One vehicle's identified weights (N) and their 95 % intervals ``(low, high)``.
+
+    ``groups`` lists each group's axle indices (single axles are groups of one); ``forces_n`` is
+    the best method's time-varying force of each axle over the window (NaN off the span).
+    """
+
+    axle_loads_n: np.ndarray
+    axle_load_interval_n: np.ndarray  # (n_axles, 2)
+    groups: tuple[tuple[int, ...], ...]
+    group_loads_n: np.ndarray
+    group_load_interval_n: np.ndarray  # (n_groups, 2)
+    gross_weight_n: float
+    gross_weight_interval_n: tuple[float, float]
+    moses_axle_loads_n: np.ndarray
+    moses_gross_weight_n: float
+    forces_n: np.ndarray  # (n_axles, n_t)
+    std_n: np.ndarray = field(default_factory=lambda: np.zeros(0))  # axle standard deviations
+
+
+@dataclass(frozen=True)
+class EventWeights:
+    """An event's vehicles weighed together, and what the identification said about it."""
+
+    vehicles: list[VehicleWeights]
+    residual_percent: float
+    warnings: list[str]
+    method: str
+    time_s: np.ndarray
+
+
+def axle_groups(spacings_m: Sequence[float]) -> tuple[tuple[int, ...], ...]:
+    """Axle indices grouped as B-WIM does: consecutive axles closer than ``GROUP_SPACING_M``."""
+    groups, current = [], [0]
+    for i, s in enumerate(spacings_m):
+        if 0.0 < float(s) < GROUP_SPACING_M:
+            current.append(i + 1)
+        else:
+            groups.append(tuple(current))
+            current = [i + 1]
+    groups.append(tuple(current))
+    return tuple(groups)
+
+
+def _andrews_bandwidth(g: np.ndarray) -> float:
+    """Bartlett-kernel bandwidth (in samples) by Andrews' (1991) AR(1) plug-in rule for scores ``g``."""
+    n = g.shape[0]
+    num = den = 0.0
+    for j in range(g.shape[1]):
+        x = g[:, j]
+        if not np.any(x):
+            continue
+        rho = float(np.dot(x[1:], x[:-1]) / max(np.dot(x[:-1], x[:-1]), 1e-300))
+        rho = min(max(rho, -0.99), 0.99)
+        s2 = float(np.mean((x[1:] - rho * x[:-1]) ** 2))
+        num += 4.0 * rho ** 2 * s2 ** 2 / ((1.0 - rho) ** 6 * (1.0 + rho) ** 2)
+        den += s2 ** 2 / (1.0 - rho) ** 4
+    if den == 0.0:
+        return 1.0
+    return float(min(max(1.1447 * (num / den * n) ** (1.0 / 3.0), 1.0), n - 1))
+
+
+def _bartlett_sum(u: np.ndarray) -> np.ndarray:
+    """``Σ_l k(l/S) Γ_l`` of a series ``u`` (n_t, n): Bartlett kernel, Andrews bandwidth ``S``."""
+    S = _andrews_bandwidth(u)
+    out = u.T @ u
+    for lag in range(1, int(math.ceil(S))):
+        w = 1.0 - lag / S
+        if w <= 0.0:
+            break
+        gamma = u[lag:].T @ u[:-lag]
+        out += w * (gamma + gamma.T)
+    return out
+
+
+#: Largest eigenvalue modulus allowed to the pre-whitening VAR(1) filter (a near-unit root would
+#: make the recolouring explode on a short record).
+MAX_PREWHITEN_ROOT = 0.97
+
+
+def long_run_sum(g: np.ndarray) -> np.ndarray:
+    """The long-run sum ``Σ_l Γ_l`` of a score series ``g`` (n_t, n), pre-whitened.
+
+    Andrews & Monahan (1992): fit a VAR(1) ``g_t = Φ g_{t−1} + u_t``, take the Bartlett–Andrews
+    HAC sum of the innovations ``u`` and recolour it, ``(I − Φ)⁻¹ Ω_u (I − Φ)⁻ᵀ``. On residuals
+    correlated over many samples (vibration at a few hertz sampled at hundreds) this is much closer
+    to the truth than a kernel estimate on ``g`` itself, which needs a bandwidth the record cannot
+    support.
+    """
+    n = g.shape[1]
+    if g.shape[0] < 3 * n + 3:
+        return _bartlett_sum(g)
+    x, y = g[:-1], g[1:]
+    phi = np.linalg.lstsq(x, y, rcond=None)[0].T  # y_t ≈ Φ x_t
+    roots = np.abs(np.linalg.eigvals(phi))
+    if roots.size and roots.max() > MAX_PREWHITEN_ROOT:
+        phi = phi * (MAX_PREWHITEN_ROOT / roots.max())
+    u = y - x @ phi.T
+    omega = _bartlett_sum(u) * (g.shape[0] / u.shape[0])
+    inv = np.linalg.inv(np.eye(n) - phi)
+    return inv @ omega @ inv.T
+
+
+def hac_covariance(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Autocorrelation-consistent covariance of a least-squares estimate (the sandwich of the module
+    docstring, its middle pre-whitened: :func:`long_run_sum`).
+
+    Parameters
+    ----------
+    A : ndarray (n_t, n_s, n)
+        The design: per time step and station, the unknowns' coefficients.
+    r : ndarray (n_t, n_s)
+        The residual ``b − A W`` of the fitted estimate.
+    """
+    n_t, n_s, n = A.shape
+    flat = A.reshape(n_t * n_s, n)
+    bread = np.linalg.pinv(flat.T @ flat)
+    g = np.einsum("tsa,ts->ta", A, r)  # one score per time step: stations of a step are not independent
+    rows = np.any(g != 0.0, axis=1)
+    return bread @ long_run_sum(g[rows]) @ bread
+
+
+def static_covariance(problem) -> tuple[np.ndarray, np.ndarray]:
+    """Moses' constant axle loads of a problem (N) and their HAC covariance (N²)."""
+    on = problem.on[:, None, :]
+    A = problem.H * on
+    n_t, n_s, n_a = A.shape
+    flat = A.reshape(n_t * n_s, n_a)
+    b = problem.R.reshape(-1)
+    used = np.any(flat != 0, axis=1)
+    W, *_ = np.linalg.lstsq(flat[used], b[used], rcond=None)
+    r = problem.R - np.einsum("tsa,a->ts", A, W)
+    r[~np.any(A != 0, axis=2)] = 0.0  # samples no axle reaches carry no information on W
+    return W, hac_covariance(A, r)
+
+
+def _interval(value: float, var: float) -> tuple[float, float]:
+    half = Z95 * math.sqrt(max(var, 0.0))
+    return (value - half, value + half)
+
+
+def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle], response: str = "strain",
+                weigh_stations: Sequence[str] = (), accelerometers: Sequence[str] = (),
+                model_uncertainty: float = 0.0, contact_patch=None) -> EventWeights:
+    """Identify every vehicle of an event together.
+
+    Parameters
+    ----------
+    model : ModalModel
+        The identification model (nominal or calibrated), built.
+    stations : sequence of Station
+        All the installation's stations (weigh stations and accelerometers are looked up by name).
+    record_window : StreamRecord
+        The event's samples (baseline already removed).
+    vehicles : sequence of EventVehicle
+    response : {"strain", "deflection"}
+    weigh_stations, accelerometers : sequence of str
+    model_uncertainty : float
+        Relative standard uncertainty of the model's scale (e.g. 0.01), added to each weight's variance.
+    """
+    if not vehicles:
+        raise CaseError("vehicles", "an event needs at least one vehicle")
+    t = record_window.time_s()
+    responses, accels = {}, {}
+    for name in weigh_stations:
+        key = f"{name}.{response}"
+        if key not in record_window.channels:
+            raise CaseError("measurements", f"the record has no channel {key!r}")
+        responses[name] = np.asarray(record_window.channels[key], dtype=float)
+    for name in accelerometers:
+        key = f"{name}.acceleration"
+        if key not in record_window.channels:
+            raise CaseError("measurements", f"the record has no channel {key!r}")
+        accels[name] = np.asarray(record_window.channels[key], dtype=float)
+    meas = Measurements(time_s=t, responses=responses, accelerations=accels)
+    paths = [replace(p, vehicle=iv) for iv, veh in enumerate(vehicles) for p in veh.paths]
+    kw = {} if contact_patch is None else {"contact_patch": contact_patch}
+    inertia = "sensors" if accelerometers else "none"
+    best_settings = IdentificationSettings(response=response, stations=tuple(weigh_stations), method="crossing",
+                                           inertia=inertia, accelerometers=tuple(accelerometers), **kw)
+    moses_settings = replace(best_settings, method="moses", inertia="none", accelerometers=())
+    best = identify(model, stations, meas, paths, best_settings)
+    moses = identify(model, stations, meas, paths, moses_settings)
+    # The intervals of the best method's static weights: its problem (inertia term removed), HAC.
+    problem = build_problem(model, [next(s for s in stations if s.name == n) for n in weigh_stations], meas, paths,
+                            replace(best_settings, influence=best.influence or "auto"), all_stations=stations)
+    W, C = static_covariance(problem)
+    W_best = np.array([ax.static_weight_n for ax in best.axles], dtype=float)
+    C = C + np.diag((model_uncertainty * W_best) ** 2)
+    out, start = [], 0
+    for veh in vehicles:
+        n = len(veh.paths)
+        idx = np.arange(start, start + n)
+        start += n
+        w = W_best[idx]
+        c = C[np.ix_(idx, idx)]
+        groups = axle_groups(veh.axle_spacings_m)
+        g_loads = np.array([w[list(g)].sum() for g in groups])
+        g_int = np.array([_interval(g_loads[k], c[np.ix_(list(g), list(g))].sum()) for k, g in enumerate(groups)])
+        gross = float(w.sum())
+        out.append(VehicleWeights(
+            axle_loads_n=w, axle_load_interval_n=np.array([_interval(w[a], c[a, a]) for a in range(n)]),
+            groups=groups, group_loads_n=g_loads, group_load_interval_n=g_int, gross_weight_n=gross,
+            gross_weight_interval_n=_interval(gross, float(c.sum())),
+            moses_axle_loads_n=np.array([moses.axles[i].static_weight_n for i in idx], dtype=float),
+            moses_gross_weight_n=float(sum(moses.axles[i].static_weight_n for i in idx)),
+            forces_n=np.stack([best.axles[i].identified_force_n for i in idx]),
+            std_n=np.sqrt(np.clip(np.diag(c), 0.0, None))))
+    residual = best.residual.relative_percent if best.residual is not None else float("nan")
+    return EventWeights(vehicles=out, residual_percent=float(residual), warnings=list(best.warnings),
+                        method=best.method, time_s=t)

@@ -1,0 +1,123 @@
+"""Weighing an event (core.wim.weigh): the 95 % intervals' coverage on records with known noise,
+axle groups, and side-by-side trucks weighed together as two vehicles.
+
+Coverage: the influence matrix of a 3-axle truck at 15 m/s over the paper's slab, seven strain
+gauges across mid-span, 500 Hz; constant axle loads (so the static truth is exact) plus noise of
+0.2 µε RMS, white or AR(1)-correlated, 300 realisations each (seed 1). The share of realisations
+whose interval holds the true load is compared with 95 %: for white noise within three binomial
+standard deviations of the sample; for strongly correlated noise (ρ = 0.9 per sample) the
+pre-whitened HAC interval is known to under-cover slightly on a record this short (about 600
+informative samples), so the bound is looser, and the ordinary least-squares interval, which
+treats the samples as independent, is shown to fail (that is what the HAC estimate is for).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from core import IdentificationSettings, Measurements, Station, build_problem, modal_model, presets
+from core.vehicles.kinematics import AxlePath, axle_paths
+from core.wim.record import StreamRecord
+from core.wim.weigh import EventVehicle, axle_groups, static_covariance, weigh_event
+
+W_TRUE = np.array([60e3, 90e3, 90e3])
+N_REAL = 300
+
+
+@pytest.fixture(scope="module")
+def slab():
+    return modal_model(presets.paper_slab())
+
+
+@pytest.fixture(scope="module")
+def gauges():
+    return [Station(f"G{i}", 6.0, float(i)) for i in range(1, 8)]
+
+
+@pytest.fixture(scope="module")
+def problem(slab, gauges):
+    fs, v = 500.0, 15.0
+    t = np.arange(0.0, (12.0 + 10.0) / v, 1.0 / fs)
+    offsets = (0.0, 4.5, 5.8)
+    paths = [AxlePath(0, a, v * t - 1.0 - off, (1.0, 3.0)) for a, off in enumerate(offsets)]
+    s = IdentificationSettings(response="strain", stations=tuple(g.name for g in gauges), inertia="none",
+                               method="moses")
+    meas = Measurements(time_s=t, responses={g.name: np.zeros_like(t) for g in gauges})
+    return build_problem(slab, gauges, meas, paths, s)
+
+
+def _coverage(problem, rho: float, seed: int = 1):
+    clean = np.einsum("tsa,a->ts", problem.H * problem.on[:, None, :], W_TRUE)
+    sigma = 0.2e-6 / problem.h_scale
+    rng = np.random.default_rng(seed)
+    A = (problem.H * problem.on[:, None, :]).reshape(-1, 3)
+    hac, ols = np.zeros(3), np.zeros(3)
+    for _ in range(N_REAL):
+        e = rng.standard_normal(clean.shape)
+        for i in range(1, e.shape[0]) if rho else ():
+            e[i] = rho * e[i - 1] + math.sqrt(1.0 - rho ** 2) * e[i]
+        R = clean + sigma * e
+        W, C = static_covariance(replace(problem, R=R))
+        hac += np.abs(W - W_TRUE) <= 1.96 * np.sqrt(np.diag(C))
+        r = R.reshape(-1) - A @ W
+        C_ols = np.linalg.inv(A.T @ A) * (r @ r) / (A.shape[0] - 3)
+        ols += np.abs(W - W_TRUE) <= 1.96 * np.sqrt(np.diag(C_ols))
+    return hac / N_REAL, ols / N_REAL
+
+
+def test_intervals_cover_95_percent_with_white_noise(problem):
+    hac, _ = _coverage(problem, 0.0)
+    spread = 3.0 * math.sqrt(0.95 * 0.05 / N_REAL)
+    assert np.all(np.abs(hac - 0.95) <= spread), hac
+
+
+def test_intervals_stay_honest_with_correlated_noise_where_least_squares_is_not(problem):
+    hac, ols = _coverage(problem, 0.9)
+    assert np.all(ols < 0.6), ols  # independent samples assumed: the interval is far too narrow
+    assert np.all((hac >= 0.83) & (hac <= 0.99)), hac  # measured 0.85, 0.89, 0.89 (seed 1)
+
+
+def test_axle_groups_follow_the_spacings():
+    assert axle_groups([3.6, 1.3, 1.3]) == ((0,), (1, 2, 3))
+    assert axle_groups([4.0]) == ((0,), (1,))
+    assert axle_groups([3.2, 1.3, 6.0, 1.3, 1.3]) == ((0,), (1, 2), (3, 4, 5))
+
+
+@pytest.fixture(scope="module")
+def side_by_side(slab):
+    """Two 2-axle moving-force trucks side by side (lanes y = 2 and 6 m), exact paths, clean records."""
+    from core import MovingForce, SolverSettings, simulate
+
+    gauges = [Station(f"G{i}", 6.0, float(i)) for i in range(1, 8)]
+    loads = [(50e3, 80e3), (40e3, 70e3)]
+    vehicles = []
+    for (front, rear), y, x0 in zip(loads, (2.0, 6.0), (-1.0, -2.0)):
+        # a 2-axle truck as two forces 4 m apart, each shared by two wheels 1.8 m apart
+        vehicles += [MovingForce(load_n=front, speed_m_s=15.0, lateral_position_m=y, start_position_m=x0, track_m=1.8),
+                     MovingForce(load_n=rear, speed_m_s=15.0, lateral_position_m=y, start_position_m=x0 - 4.0,
+                                 track_m=1.8)]
+    res = simulate(slab, vehicles, None, gauges, SolverSettings(time_step_s=0.001))
+    record = StreamRecord(t0_s=0.0, dt_s=float(res.time_s[1] - res.time_s[0]),
+                          channels={f"{g.name}.strain": res.stations[g.name].strain for g in gauges})
+    paths = axle_paths(vehicles, res.time_s)
+    events = [EventVehicle(paths=(replace(paths[0], vehicle=0), replace(paths[1], vehicle=0, axle=1)),
+                           axle_spacings_m=(4.0,)),
+              EventVehicle(paths=(replace(paths[2], vehicle=1), replace(paths[3], vehicle=1, axle=1)),
+                           axle_spacings_m=(4.0,))]
+    return gauges, record, events, loads
+
+
+def test_side_by_side_trucks_are_weighed_as_two_vehicles(slab, side_by_side):
+    gauges, record, events, loads = side_by_side
+    out = weigh_event(slab, gauges, record, events, response="strain", weigh_stations=[g.name for g in gauges])
+    assert len(out.vehicles) == 2
+    for veh, truth in zip(out.vehicles, loads):
+        np.testing.assert_allclose(veh.axle_loads_n, truth, rtol=0.02)
+        assert veh.gross_weight_n == pytest.approx(sum(truth), rel=0.01)
+        assert veh.groups == ((0,), (1,))
+        low, high = veh.gross_weight_interval_n
+        assert low <= veh.gross_weight_n <= high
+        assert np.all(np.isfinite(veh.forces_n[:, record.n_samples // 2]))
