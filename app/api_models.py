@@ -6,6 +6,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
+from .jobs import registered
 from .store import JobRecord
 
 
@@ -96,12 +97,13 @@ class Job(BaseModel):
 
     @classmethod
     def of(cls, job: JobRecord) -> "Job":
+        kind = registered().get(job.kind)
+        formats, partial = (kind.result_formats, kind.partial_result) if kind is not None else (("json",), False)
         links = {"self": f"/api/jobs/{job.id}"}
-        if job.status == "successful" or job.kind == "sweep" and job.summary is not None:
+        if job.status == "successful" or partial and job.summary is not None:
             links["result"] = f"/api/jobs/{job.id}/result"  # (a sweep's table, also when cases failed)
-            if job.kind in ("simulate", "identify"):  # the others are JSON only
-                links["csv"] = f"/api/jobs/{job.id}/result?format=csv"
-                links["npz"] = f"/api/jobs/{job.id}/result?format=npz"
+            for fmt in formats[1:]:  # (the first is the result link's own)
+                links[fmt] = f"/api/jobs/{job.id}/result?format={fmt}"
         return cls(id=job.id, kind=job.kind, status=job.status, progress=job.progress, message=job.message,
                    error=job.error, created=job.created_at, started=job.started_at, finished=job.finished_at,
                    summary=job.summary, links=links)

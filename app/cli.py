@@ -359,7 +359,7 @@ def _cmd_sweep(args) -> int:
         raise InputError(None, format_validation_error(exc).replace("max_workers", "--workers")) from None
     service = JobService(settings)
     try:
-        job = service.submit_sweep(sweep)  # an InputError names the grid entry
+        job = service.submit("sweep", sweep)  # an InputError names the grid entry
         progress = _Progress(f"sweep of {job.params['n_cases']} cases")
         while not (record := service.get(job.id)).finished:
             progress(record.progress / 100.0)

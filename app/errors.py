@@ -1,5 +1,22 @@
-"""The one error of the web and command-line layers for input the user must fix."""
+"""The errors of the web and command-line layers, and what a user is told of a failed job.
+
+:class:`InputError` is the one error for input the user must fix (a 422); :class:`ServiceUnavailable`
+work that cannot be done now (a 503). :func:`error_text` says why a job failed, through a
+:class:`Redactor` that keeps server paths and file contents out of it.
+"""
 from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from core import CaseError
+
+from .runner import WorkerDied
+
+#: Longest error text kept with a job or shown in a 422.
+MAX_ERROR_CHARS = 600
 
 
 class InputError(ValueError):
@@ -27,3 +44,47 @@ class InputError(ValueError):
 
     def __reduce__(self):  # picklable: it may come back from a worker process or a Dask cluster
         return type(self), (self.field, self.message, self.loc)
+
+
+class ServiceUnavailable(RuntimeError):
+    """The work could not be done now (a worker died, or it took too long): a 503, try again."""
+
+
+class Redactor:
+    """Error texts without server paths or file contents.
+
+    Paths inside the data directory are shown relative to it, any other absolute path as
+    ``<path>``, and quoted excerpts (a cell of a file, say) longer than a few characters cut.
+    """
+
+    _QUOTED = re.compile(r"'([^'\n]{24,})'")
+    _NOT_A_NUMBER = re.compile(r"could not convert string to float: (?:'[^'\n]*'|\"[^\"\n]*\"|\S*)")
+    _ABS_PATH = re.compile(r"(?<![\w.])/(?:[\w.+-]+/)*[\w.+-]+")
+
+    def __init__(self, *roots: Path):
+        self.roots = sorted({str(r.resolve()) for r in roots} | {str(r) for r in roots}, key=len, reverse=True)
+
+    def __call__(self, text: str) -> str:
+        for root in self.roots:
+            text = text.replace(root + "/", "").replace(root, ".")
+        text = self._ABS_PATH.sub("<path>", text)
+        text = self._QUOTED.sub(lambda m: "'" + m.group(1)[:20] + "…'", text)
+        text = self._NOT_A_NUMBER.sub("a value is not a number", text)  # (the value is the file's content)
+        return text if len(text) <= MAX_ERROR_CHARS else text[:MAX_ERROR_CHARS - 1] + "…"
+
+
+def error_text(exc: BaseException, redact=lambda s: s) -> str:
+    """What a user is told about a failed job: the field and the reason, no class names or tracebacks."""
+    if isinstance(exc, (CaseError, InputError)):
+        return redact(f"{exc.field}: {exc.message}")
+    if isinstance(exc, ValidationError):
+        err = exc.errors()[0]
+        from .schemas import clean_loc  # (the schemas import this module)
+
+        return redact(f"{'.'.join(str(p) for p in clean_loc(err['loc']))}: {err['msg']}")
+    if isinstance(exc, (ValueError, WorkerDied, ServiceUnavailable)):
+        return redact(str(exc))
+    if isinstance(exc, MemoryError):
+        return "the worker ran out of memory"
+    return redact(f"unexpected error in the worker ({str(exc) or type(exc).__name__}); the service log has "
+                  "the details")

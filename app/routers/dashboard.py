@@ -59,4 +59,4 @@ class Table2Request(BaseModel):
 @router.post("/reproductions/table2", response_model=Job, status_code=201,
              summary="Reproduce the paper's Table 2 (every row, deflection and strain) as one job")
 def submit_table2(req: Table2Request, service: ServiceDep, response: Response) -> Job:
-    return _created(service.submit_table2(list(req.seeds)), response)
+    return _created(service.submit("table2", list(req.seeds)), response)

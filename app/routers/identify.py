@@ -58,7 +58,7 @@ def identify(service: ServiceDep, settings: SettingsDep, response: Response,
                    case: str = Form(description="The case file (JSON text) with an identification block"),
                    measurements: UploadFile = File(description="Measurements CSV (docs/measurements-format.md)")):
     case_model, text = _case_and_records(settings, case, measurements)
-    return _created(service.submit_identify(case_model, text), response)
+    return _created(service.submit("identify", case_model, text), response)
 
 
 @router.post("/calibrations/records", response_model=Job, status_code=201,
@@ -72,4 +72,4 @@ def calibrate_from_records(service: ServiceDep, settings: SettingsDep, response:
                                                                        "crossing (with detector hits for "
                                                                        "detector kinematics)")):
     case_model, text = _case_and_records(settings, case, measurements)
-    return _created(service.submit_calibration(case_model, text), response)
+    return _created(service.submit("calibrate", case_model, text), response)

@@ -11,7 +11,7 @@ from ..api_models import CASE_RESULT, CONFLICT, CREATED, ERRORS, NOT_FOUND, Job,
 from ..deps import ServiceDep
 from core import csv_rows, read_npz
 from ..schemas import CaseSchema, StudyRequestSchema, SweepSchema
-from ..service import CasePending, CaseResultChanged, CaseUnavailable
+from ..jobs.sweep import CasePending, CaseResultChanged, CaseUnavailable
 from ..store import STATUSES
 from . import FieldLocRoute
 
@@ -40,27 +40,27 @@ def _created(job, response: Response) -> Job:
 @router.post("/jobs", response_model=Job, status_code=201, summary="Simulate (and identify) one case",
              operation_id="submit_job", responses=CREATED)
 def submit_job(case: CaseSchema, service: ServiceDep, response: Response) -> Job:
-    return _created(service.submit_case(case), response)
+    return _created(service.submit("simulate", case), response)
 
 
 @router.post("/sweeps", response_model=Job, status_code=201, summary="Run a grid of cases as one job",
              operation_id="submit_sweep", responses=CREATED)
 def submit_sweep(sweep: SweepSchema, service: ServiceDep, response: Response) -> Job:
-    return _created(service.submit_sweep(sweep), response)
+    return _created(service.submit("sweep", sweep), response)
 
 
 @router.post("/calibrations", response_model=Job, status_code=201,
              summary="Calibrate the identification model with the case's vehicles as weighed trucks",
              operation_id="submit_calibration", responses=CREATED)
 def submit_calibration(case: CaseSchema, service: ServiceDep, response: Response) -> Job:
-    return _created(service.submit_calibration(case), response)
+    return _created(service.submit("calibrate", case), response)
 
 
 @router.post("/studies", response_model=Job, status_code=201,
              summary="COST 323 accuracy study over simulated traffic (accuracy.json as the result)",
              operation_id="submit_study", responses=CREATED)
 def submit_study(request: StudyRequestSchema, service: ServiceDep, response: Response) -> Job:
-    return _created(service.submit_study(request), response)
+    return _created(service.submit("study", request), response)
 
 
 @router.get("/jobs", response_model=JobPage, operation_id="list_jobs")
@@ -95,8 +95,9 @@ def _result_response(path_json, path_npz, fmt: str, filename: str):
                              headers={"Content-Disposition": f'attachment; filename="{filename}.csv"'})
 
 
-def _sweep_table(path, final: bool) -> Response | None:
-    """A sweep's table as one atomic rewrite left it (None if it has none yet).
+def _partial_result(path, final: bool) -> Response | None:
+    """A result rewritten while its job runs (a sweep's table) as one atomic rewrite left it (None if
+    there is none yet).
 
     Read through one open file, not streamed from its path: the path may be replaced by a newer
     table between a stat (the Content-Length) and the read. Its ETag comes from the same open file.
@@ -137,19 +138,20 @@ SWEEP_TABLE = (
             description=SWEEP_TABLE)
 def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", "npz"] = "json"):
     job = _job(service, job_id)
-    if job.kind == "sweep":
-        if format != "json":
-            raise _format_error("a sweep's result is a table (JSON); fetch each case's result for CSV or NPZ")
-        # Its table: partial while it runs, kept when some cases failed or it stopped. Running (or
-        # dismissed, its unfinished rows being closed), it may change by the next read.
-        table = _sweep_table(service.result_file(job_id), final=job.status in ("successful", "failed"))
-        if table is not None:
-            return table
+    kind = service.kind(job.kind)
+    if kind.partial_result:
+        if format not in kind.result_formats:
+            raise _format_error(kind.format_refusal(format))
+        # A sweep's table: partial while it runs, kept when some cases failed or it stopped. Running
+        # (or dismissed, its unfinished rows being closed), it may change by the next read.
+        partial = _partial_result(service.result_file(job_id), final=job.status in ("successful", "failed"))
+        if partial is not None:
+            return partial
     if job.status != "successful":
         raise HTTPException(409, f"job {job_id} is {job.status}; its result is not available"
                             + (f": {job.error}" if job.error else ""))
-    if job.kind in ("calibrate", "study", "table2") and format != "json":
-        raise _format_error(f"a {job.kind} job's result is JSON only")
+    if format not in kind.result_formats:
+        raise _format_error(kind.format_refusal(format))
     return _result_response(service.result_file(job_id), service.result_file(job_id, "npz"), format,
                             f"axleload-{job_id[:8]}")
 
@@ -164,9 +166,8 @@ def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", 
                         "failed or was not run (the sweep stopped before it) a 404 saying so.")
 def get_case_result(job_id: str, index: int, service: ServiceDep,
                     format: Literal["json", "csv", "npz"] = "json"):
-    case_file(service, job_id, index)
-    return _result_response(service.case_result_file(job_id, index),
-                            service.case_result_file(job_id, index, "npz"), format, f"axleload-{job_id[:8]}-{index}")
+    path = case_file(service, job_id, index)
+    return _result_response(path, path.with_suffix(".npz"), format, f"axleload-{job_id[:8]}-{index}")
 
 
 def case_file(service, job_id: str, index: int):
@@ -177,7 +178,7 @@ def case_file(service, job_id: str, index: int):
     try:
         if not 0 <= index < 100_000:
             raise KeyError(index)
-        return service.case_result(job_id, index)
+        return service.kind("sweep").case_result(job_id, index)
     except CasePending as exc:
         raise HTTPException(409, str(exc)) from None
     except CaseUnavailable as exc:
@@ -191,12 +192,7 @@ def case_file(service, job_id: str, index: int):
 @router.get("/jobs/{job_id}/case", summary="The parameters a job was submitted with (its case, or its sweep)",
             responses=NOT_FOUND, operation_id="get_job_case")
 def get_job_case(job_id: str, service: ServiceDep) -> dict:
-    job = _job(service, job_id, params=True)
-    if job.kind == "study":
-        return job.params["study"]
-    if job.kind == "table2":
-        return job.params
-    return job.params["sweep"] if job.kind == "sweep" else job.params.get("case", job.params)
+    return service.submitted(_job(service, job_id, params=True))
 
 
 @router.delete("/jobs/{job_id}", summary="Cancel an unfinished job (200, its worker stopped), or delete a finished "

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from app.cli import main
-from app.service import sweep_chunks
+from app.jobs.sweep_run import sweep_chunks
 
 SPEEDS = [8.0, 12.0]
 SEEDS = [3, 4]
@@ -204,18 +204,18 @@ def test_a_runs_summary_has_the_numbers_of_its_result_document(method):
 def test_a_chunk_reports_progress_at_most_every_interval_and_its_end(small_case, tmp_path):
     """A chunk of cases reports a few times, not once per case (each report is a message to the
     service, a scheduler round trip on Dask), and always its end."""
-    from app import tasks
+    from app.jobs import sweep_run
     from app.schemas import CaseSchema
 
     data = CaseSchema.model_validate(small_case()).model_dump(mode="json")
     reports = []
     t0 = time.monotonic()
-    value = tasks.run_sweep_cases_task([(i, data) for i in range(12)], None, str(tmp_path / "cache"),
-                                       progress=reports.append)
+    value = sweep_run.run_sweep_cases_task([(i, data) for i in range(12)], None, str(tmp_path / "cache"),
+                                           progress=reports.append)
     elapsed = time.monotonic() - t0
     assert [kind for kind, _ in value["outcomes"]] == ["ok"] * 12
     assert reports[0] == 0.0 and reports[-1] == 1.0 and reports == sorted(reports)
-    assert len(reports) <= 2 + elapsed / tasks.SWEEP_REPORT_S
+    assert len(reports) <= 2 + elapsed / sweep_run.SWEEP_REPORT_S
 
 
 # -- a running sweep's table --------------------------------------------------------------------
@@ -330,7 +330,7 @@ def test_a_dismissed_sweep_keeps_the_rows_it_finished(api, small_case, wait_job,
 
 def test_a_sweep_interrupted_by_a_restart_keeps_its_rows_and_says_why_the_others_did_not_run(api, tmp_path):
     """The table a service left behind when it died: at the next start its pending rows are closed."""
-    from app.service import SWEEP_SCHEMA
+    from app.jobs.sweep_run import SWEEP_SCHEMA
     from app.store import JobStore
 
     store = JobStore(f"sqlite:///{(tmp_path / 'axleload.db').resolve()}")

@@ -1,0 +1,111 @@
+"""What a kind of job is to the service, and the registry of kinds.
+
+A kind of job (a simulation, a sweep, Table 2, ...) is one class registered here by its ``name``,
+the kind stored with each of its jobs. The service (:class:`app.service.JobService`) keeps one
+instance of every registered kind, bound to it, and does the rest: storing jobs, launching work
+on the runner, progress, the end of a job, cancelling, deleting, upkeep. A kind says
+
+* how a request becomes a job (:meth:`JobKind.submit`: validate and cost it, store the job, launch
+  its work with :meth:`JobKind.launch`; and :meth:`JobKind.rerun`, the same from a stored job);
+* the work, a top-level function of its module taking plain data and a ``progress`` keyword (it
+  pickles to a process pool and to Dask; :mod:`app.tasks` has the helpers such functions share);
+* how a finished worker's value is stored (:meth:`JobKind.store_result`);
+* what it serves: the parameters it was submitted with (:meth:`JobKind.submitted`) and the formats
+  of its result (:attr:`JobKind.result_formats`, :attr:`JobKind.partial_result`).
+"""
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING, ClassVar
+
+from .. import tasks
+
+if TYPE_CHECKING:
+    from ..service import JobService
+    from ..store import JobRecord
+
+__all__ = ["JobKind", "register", "registered"]
+
+#: Name of the file a job measured records came with (kept in its directory, so it can be rerun).
+MEASUREMENTS_FILE = "measurements.csv"
+
+
+class JobKind(abc.ABC):
+    """One kind of job, bound to the service that runs it (``self.service``)."""
+
+    #: The job's kind, as stored and listed (``Job.kind`` over the API).
+    name: ClassVar[str]
+    #: The formats ``GET /api/jobs/{id}/result`` serves (the first is the default).
+    result_formats: ClassVar[tuple[str, ...]] = ("json",)
+    #: Whether the result can be read before the job is successful (a file rewritten as the job goes
+    #: on, kept when it fails); the format is then checked first, before the job's status.
+    partial_result: ClassVar[bool] = False
+
+    def __init__(self, service: JobService):
+        self.service = service
+
+    # -- to be given by each kind -----------------------------------------------------------------
+    @abc.abstractmethod
+    def submit(self, *request) -> JobRecord:
+        """Validate and cost a request, store its job and launch its work; raises ``InputError``."""
+
+    @abc.abstractmethod
+    def rerun(self, job: JobRecord) -> JobRecord:
+        """Submit the parameters of a stored job (``job.params``) again."""
+
+    # -- defaults a kind may override ------------------------------------------------------------
+    def submitted(self, params: dict) -> dict:
+        """What ``GET /api/jobs/{id}/case`` shows of a job's stored parameters: its case."""
+        return params.get("case", params)
+
+    def format_refusal(self, fmt: str) -> str:
+        """Why ``fmt`` (not among :attr:`result_formats`) is refused, for the 422."""
+        return f"a {self.name} job's result is JSON only"
+
+    def store_result(self, job_id: str, value: dict) -> dict:
+        """Store what a finished worker returned (its files, when the worker did not write them) and
+        return the job's summary."""
+        if value.get("files"):
+            tasks.store_files(value["files"], self.service.job_dir(job_id))
+        return value["summary"]
+
+    def interrupted(self, job_id: str) -> None:
+        """A job of this kind was found unfinished at start-up (its service died); it is failed now."""
+
+    # -- for the kinds ---------------------------------------------------------------------------
+    def create(self, params: dict, what: dict) -> JobRecord:
+        """A new job of this kind with ``params`` (refused over the size limit, naming the largest
+        part of ``what``)."""
+        return self.service.store.create(self.name, self.service.params_text(params, what))
+
+    def launch(self, job: JobRecord, fn, *args) -> None:
+        """Run ``fn(*args)`` on the runner as the work of ``job``; its end finishes the job."""
+        self.service.launch(job, fn, *args)
+
+    def keep_measurements(self, job_id: str, csv_text: str) -> None:
+        """Keep the records a job was submitted with in its directory (so that it can be rerun)."""
+        directory = self.service.job_dir(job_id)
+        directory.mkdir(parents=True, exist_ok=True)
+        (directory / MEASUREMENTS_FILE).write_text(csv_text, encoding="utf-8")
+
+    def measurements(self, job_id: str) -> str:
+        """The records kept by :meth:`keep_measurements`."""
+        return (self.service.job_dir(job_id) / MEASUREMENTS_FILE).read_text(encoding="utf-8")
+
+
+_KINDS: dict[str, type[JobKind]] = {}
+
+
+def register(cls: type[JobKind]) -> type[JobKind]:
+    """Class decorator: make a kind of job known to the service under its ``name``."""
+    if not getattr(cls, "name", None):
+        raise TypeError(f"{cls.__name__} has no name")
+    if cls.name in _KINDS and _KINDS[cls.name] is not cls:
+        raise ValueError(f"a job kind named {cls.name!r} is already registered ({_KINDS[cls.name].__name__})")
+    _KINDS[cls.name] = cls
+    return cls
+
+
+def registered() -> dict[str, type[JobKind]]:
+    """Every registered kind of job, by name, in the order of registration."""
+    return dict(_KINDS)

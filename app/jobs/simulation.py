@@ -1,0 +1,62 @@
+"""Simulate (and identify) one case: ``POST /api/jobs``, job kind ``simulate``.
+
+The result is the run's document (``result.json``, ``result.npz``) and its record views.
+"""
+from __future__ import annotations
+
+from ..schemas import CaseSchema
+from ..tasks import Throttle, bridge_model, deliver, materialised, started, views_dir
+from .base import JobKind, register
+
+
+@register
+class Simulation(JobKind):
+    name = "simulate"
+    result_formats = ("json", "csv", "npz")
+
+    def submit(self, case: CaseSchema):
+        service = self.service
+        case = service.check_case(case)
+        data = case.model_dump(mode="json")
+        attachments = service.attachments(data)
+        job = self.create({"case": data}, data)
+        self.launch(job, run_case_task, data, service.out_dir(job.id), service.cache_dir, "result", attachments,
+                    service.limits.as_dict())
+        return job
+
+    def rerun(self, job):
+        return self.submit(CaseSchema.model_validate(job.params["case"]))
+
+
+def run_case_task(case_data: dict, out_dir: str | None, cache_dir: str | bool, stem: str = "result",
+                  attachments: dict[str, bytes] | None = None, limits: dict | None = None,
+                  progress=None) -> dict:
+    """Simulate (and identify) one case; returns ``{"summary": ...}`` (plus ``"files"`` without out_dir).
+
+    ``limits`` (:class:`~app.budget.Limits` as a dict): the budget a modes-file bridge is checked
+    against once the file is read (a beam or plate case was costed before it was submitted).
+    """
+    from ..dashboard import write_views
+
+    started(progress)
+    with materialised(case_data, attachments) as data:
+        case, sim = simulated(data, cache_dir, limits, Throttle(progress))
+        result = sim.to_dict()
+        with views_dir(out_dir) as views:
+            write_views(case, sim, views.path, stem, cache_dir)  # what the dashboard draws beyond the result
+    return deliver(result, out_dir, stem, views.files)
+
+
+def simulated(data: dict, cache_dir: str | bool, limits: dict | None, progress=None):
+    """A validated case (as a core case) and its simulation; a modes-file bridge is checked against
+    ``limits`` once its file is read."""
+    from core import run_case
+
+    from ..budget import Limits, check_model
+
+    schema_case = CaseSchema.model_validate(data)
+    case = schema_case.to_core()
+    model = bridge_model(case.bridge, cache_dir)
+    if limits and data["bridge"].get("kind") == "modal":
+        check_model(schema_case, Limits(**limits), model)
+    return case, run_case(case, progress=progress, cache_dir=cache_dir)
