@@ -1,0 +1,157 @@
+"""From a record to the vehicle table: find the vehicles, weigh each event, collect the answer.
+
+:func:`weigh_record` takes a record in memory; :func:`weigh_file` reads a record file (CSV or
+HDF5) in overlapping windows so that a long record is weighed in bounded memory. Both return the
+dictionary that :func:`core.wim.report.write_outputs` writes as ``vehicles.json``,
+``vehicles.csv`` and ``report.md``.
+
+Every vehicle of an event, cars included, is identified together (a car on the span loads the
+bridge too: leaving it out would put its weight on the trucks); only trucks are reported as
+weighed, cars are counted.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from ..errors import CaseError
+from .events import Event, FindSettings, find_vehicles
+from .installation import Installation
+from .record import StreamRecord
+from .weigh import EventVehicle, weigh_event
+
+#: Default window and overlap (s) of :func:`weigh_file`: an event shorter than half the overlap is
+#: always whole in one window and taken from exactly one.
+WINDOW_S = 300.0
+OVERLAP_S = 30.0
+
+
+def _vehicle_entry(veh, weights, event_index: int, residual: float, warnings: list[str]) -> dict:
+    return {
+        "arrival_s": float(veh.arrival_s), "lane": int(veh.lane), "lateral_position_m": float(veh.lateral_position_m),
+        "speed_m_s": float(veh.speed_m_s), "acceleration_m_s2": float(veh.acceleration_m_s2),
+        "axle_spacings_m": [float(s) for s in veh.spacings_m], "kind": veh.kind, "event": event_index,
+        "axle_loads_n": weights.axle_loads_n.tolist(), "axle_load_interval_n": weights.axle_load_interval_n.tolist(),
+        "group_loads_n": weights.group_loads_n.tolist(), "group_sizes": [len(g) for g in weights.groups],
+        "group_load_interval_n": weights.group_load_interval_n.tolist(),
+        "gross_weight_n": float(weights.gross_weight_n),
+        "gross_weight_interval_n": [float(v) for v in weights.gross_weight_interval_n],
+        "moses_axle_loads_n": weights.moses_axle_loads_n.tolist(),
+        "moses_gross_weight_n": float(weights.moses_gross_weight_n),
+        "residual_percent": None if not np.isfinite(residual) else float(residual), "warnings": list(warnings),
+    }
+
+
+def weigh_events(events: list[Event], installation: Installation, model, model_uncertainty: float = 0.0,
+                 first_index: int = 0, keep_forces: bool = False,
+                 progress: Callable[[float], None] | None = None) -> dict:
+    """Weigh found events; returns the partial result (``vehicles``, ``cars``, ``car_list``, ``events``).
+
+    ``keep_forces`` adds each weighed vehicle's time-varying forces (``forces_n``, per axle) and its
+    window's time axis to its entry (for plots; not written to ``vehicles.json``).
+    """
+    vehicles, cars, event_rows = [], [], []
+    for k, ev in enumerate(events):
+        index = first_index + k
+        trucks = [i for i, v in enumerate(ev.vehicles) if v.kind == "truck"]
+        for v in ev.vehicles:
+            if v.kind == "car":
+                cars.append({"arrival_s": float(v.arrival_s), "lane": int(v.lane), "event": index})
+        row = {"index": index, "start_s": float(ev.start_s), "end_s": float(ev.end_s),
+               "lanes": sorted({int(v.lane) for v in ev.vehicles}), "vehicles": [],
+               "trucks": len(trucks), "cars": len(ev.vehicles) - len(trucks),
+               "multiple_presence": len(trucks) > 1, "warnings": list(ev.warnings)}
+        if trucks:
+            try:
+                weighed = weigh_event(model, installation.stations, ev.record,
+                                      [EventVehicle(paths=v.axle_paths, axle_spacings_m=v.spacings_m)
+                                       for v in ev.vehicles],
+                                      response=installation.response, weigh_stations=installation.weigh_stations,
+                                      accelerometers=installation.accelerometers, model_uncertainty=model_uncertainty)
+            except CaseError as exc:  # an event the records cannot resolve: say so, go on with the rest
+                row["warnings"].append(f"not weighed: {exc}")
+                weighed = None
+            if weighed is not None:
+                row["residual_percent"] = weighed.residual_percent
+                for i in trucks:
+                    row["vehicles"].append(len(vehicles))
+                    entry = _vehicle_entry(ev.vehicles[i], weighed.vehicles[i], index, weighed.residual_percent,
+                                           list(ev.warnings) + weighed.warnings)
+                    if keep_forces:
+                        entry["forces_n"] = weighed.vehicles[i].forces_n
+                        entry["time_s"] = weighed.time_s
+                    vehicles.append(entry)
+        event_rows.append(row)
+        if progress is not None:
+            progress((k + 1) / max(len(events), 1))
+    return {"vehicles": vehicles, "cars": len(cars), "car_list": cars, "events": event_rows}
+
+
+def _model(installation: Installation, model):
+    if model is not None:
+        return model
+    from ..bridge.cache import modal_model
+
+    return modal_model(installation.bridge)
+
+
+def weigh_record(record: StreamRecord, installation: Installation, model=None,
+                 settings: FindSettings = FindSettings(), model_uncertainty: float = 0.0,
+                 model_label: str = "the installation's bridge model", keep_forces: bool = False,
+                 progress: Callable[[float], None] | None = None) -> dict:
+    """Find and weigh every vehicle of a record held in memory (see the module docstring)."""
+    model = _model(installation, model)
+    events = find_vehicles(record, installation, model, settings)
+    out = weigh_events(events, installation, model, model_uncertainty, keep_forces=keep_forces, progress=progress)
+    out.update(record={"start_s": float(record.t0_s), "duration_s": float(record.duration_s),
+                       "channels": sorted(record.channels)},
+               kinematics=installation.kinematics, model=model_label)
+    return out
+
+
+def weigh_file(path, installation: Installation, model=None, settings: FindSettings = FindSettings(),
+               model_uncertainty: float = 0.0, model_label: str = "the installation's bridge model",
+               window_s: float = WINDOW_S, overlap_s: float = OVERLAP_S,
+               progress: Callable[[float], None] | None = None) -> dict:
+    """Find and weigh every vehicle of a record file, window by window (bounded memory);
+    ``progress`` is called with the seconds of record weighed so far.
+
+    Windows of ``window_s`` overlap by ``overlap_s``; each event is taken from the window in whose
+    own part (the window less half the overlap at each inner edge) it starts, so no event is
+    counted twice, and one longer than half the overlap is reported with a warning (it may have
+    been cut).
+    """
+    from .formats import iter_windows
+
+    model = _model(installation, model)
+    out = {"vehicles": [], "cars": 0, "car_list": [], "events": []}
+    start = end = None
+    windows = iter_windows(path, window_s, overlap_s, installation)
+    current = next(windows, None)
+    while current is not None:
+        following = next(windows, None)
+        start = current.t0_s if start is None else start
+        end = current.t0_s + current.duration_s
+        own_lo = current.t0_s + (0.5 * overlap_s if current.t0_s > start else 0.0)
+        own_hi = end - 0.5 * overlap_s if following is not None else np.inf
+        events = [ev if ev.end_s - ev.start_s <= 0.5 * overlap_s else replace(ev, warnings=ev.warnings + (
+                      f"this event lasts {ev.end_s - ev.start_s:.1f} s, longer than half the windows' overlap "
+                      f"({overlap_s:g} s): it may have been cut at a window's edge",))
+                  for ev in find_vehicles(current, installation, model, settings) if own_lo <= ev.start_s < own_hi]
+        part = weigh_events(events, installation, model, model_uncertainty, first_index=len(out["events"]))
+        offset = len(out["vehicles"])
+        for row in part["events"]:
+            row["vehicles"] = [i + offset for i in row["vehicles"]]
+        for key in ("vehicles", "car_list", "events"):
+            out[key] += part[key]
+        out["cars"] += part["cars"]
+        if progress is not None:
+            progress(end - start)
+        current = following
+    if start is None:
+        raise CaseError("measurements", "the record holds no samples")
+    out.update(record={"start_s": float(start), "duration_s": float(end - start)},
+               kinematics=installation.kinematics, model=model_label)
+    return out
