@@ -2,7 +2,7 @@
 
 :func:`weigh_record` takes a record in memory; :func:`weigh_file` reads a record file (CSV or
 HDF5) in overlapping windows so that a long record is weighed in bounded memory. Both return the
-dictionary that :func:`core.wim.report.write_outputs` writes as ``vehicles.json``,
+dictionary that :func:`core.wim.report.write_wim_outputs` writes as ``vehicles.json``,
 ``vehicles.csv`` and ``report.md``.
 
 Every vehicle of an event, cars included, is identified together (a car on the span loads the

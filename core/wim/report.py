@@ -1,6 +1,6 @@
 """The answer a user wants from a record: the vehicle table and the traffic report.
 
-:func:`write_outputs` writes ``vehicles.json`` (schema ``axleload.wim/1``), ``vehicles.csv`` and
+:func:`write_wim_outputs` writes ``vehicles.json`` (schema ``axleload.wim/1``), ``vehicles.csv`` and
 ``report.md`` from a weighing result (:func:`core.wim.pipeline.weigh_record`'s dictionary):
 
 * ``vehicles``: one entry per weighed truck, ``arrival_s`` (when its front axle is at x = 0 on
@@ -180,7 +180,7 @@ def to_json(result: dict) -> dict:
             "kinematics": result.get("kinematics"), "model": result.get("model")}
 
 
-def write_outputs(result: dict, out_dir, limits: LegalLimits = LegalLimits()) -> list[Path]:
+def write_wim_outputs(result: dict, out_dir, limits: LegalLimits = LegalLimits()) -> list[Path]:
     """Write ``vehicles.json``, ``vehicles.csv`` and ``report.md`` into ``out_dir`` (each atomically)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from core.wim.report import WIM_SCHEMA, LegalLimits, overloads, report_markdown, vehicles_csv, write_outputs
+from core.wim.report import WIM_SCHEMA, LegalLimits, overloads, report_markdown, vehicles_csv, write_wim_outputs
 
 
 def _vehicle(arrival, lane, gross_kn, groups, sizes, event=0, warnings=()):
@@ -59,7 +59,7 @@ def test_report_sections_and_counts(result):
 
 
 def test_outputs_written(result, tmp_path):
-    paths = write_outputs(result, tmp_path / "out")
+    paths = write_wim_outputs(result, tmp_path / "out")
     assert sorted(p.name for p in paths) == ["report.md", "vehicles.csv", "vehicles.json"]
     doc = json.loads((tmp_path / "out" / "vehicles.json").read_text())
     assert doc["schema"] == WIM_SCHEMA and doc["cars"] == 4 and len(doc["vehicles"]) == 3

@@ -1,0 +1,69 @@
+"""``axleload wim``: weigh the traffic of a continuous record.
+
+``axleload wim CASE --measurements RECORD -o DIR`` finds every vehicle in RECORD (a measurements
+CSV with unlabelled detector hits, or an HDF5 record: docs/measurements-format.md), weighs each
+event through the installation of CASE (:class:`app.schemas.wim.WimCaseSchema`; its bridge is the
+identification model) and writes ``DIR/vehicles.json``, ``DIR/vehicles.csv`` and ``DIR/report.md``.
+The record is read in overlapping windows, so its length is bounded by the disk, not the memory.
+Nothing is written when the case or the record is refused.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .errors import InputError
+
+
+def add_parsers(sub) -> None:
+    """Register ``wim`` on the CLI's subparsers."""
+    p = sub.add_parser("wim", help="weigh the traffic of a continuous record: vehicle table and traffic report")
+    p.add_argument("case", help="installation case file (e.g. `axleload presets show wim`); its vehicles are not used")
+    p.add_argument("--measurements", required=True, help="the record: measurements CSV or HDF5 (.h5)")
+    p.add_argument("-o", "--output", required=True, help="directory for vehicles.json, vehicles.csv, report.md")
+    p.add_argument("--window", type=float, default=300.0, help="seconds of record processed at once (default 300)")
+    p.add_argument("--overlap", type=float, default=30.0, help="overlap of consecutive windows (s, default 30)")
+    p.add_argument("--model-uncertainty", type=float, default=0.0,
+                   help="relative standard uncertainty of the model's scale added to each interval (e.g. 0.01)")
+    p.add_argument("--gross-limit", type=float, default=400.0, help="legal gross weight (kN, default 400)")
+    p.add_argument("--axle-limit", type=float, default=115.0, help="legal single-axle load (kN, default 115)")
+    p.set_defaults(func=_cmd_wim)
+
+
+def _cmd_wim(args) -> int:
+    from core import LegalLimits, modal_model, weigh_file, write_wim_outputs
+
+    from .cli import _Progress
+    from .cli_stream import load_wim_case
+
+    case = load_wim_case(args.case)
+    record = Path(args.measurements)
+    if not record.is_file():
+        raise InputError(None, f"--measurements: no such file {record}")
+    for name, value, lo in (("--window", args.window, 1.0), ("--overlap", args.overlap, 0.0)):
+        if not (value == value and lo <= value < 1e6):
+            raise InputError(None, f"{name}: must be within {lo:g}..1e6 s, got {value:g}")
+    if args.overlap >= args.window:
+        raise InputError(None, f"--overlap: must be shorter than the window ({args.window:g} s), got {args.overlap:g}")
+    if not (0.0 <= args.model_uncertainty <= 0.5):
+        raise InputError(None, f"--model-uncertainty: must be within 0..0.5, got {args.model_uncertainty:g}")
+    out_dir = Path(args.output)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(None, f"-o: {out_dir} exists and is not a directory")
+    installation = case.to_installation()
+    model = modal_model(installation.bridge)
+    started = time.perf_counter()
+    progress = _Progress("weighing")
+    try:
+        result = weigh_file(record, installation, model, model_uncertainty=args.model_uncertainty,
+                            model_label="the case's bridge", window_s=args.window, overlap_s=args.overlap)
+    finally:
+        progress.close()
+    elapsed = time.perf_counter() - started
+    limits = LegalLimits(single_axle_n=args.axle_limit * 1e3, gross_n=args.gross_limit * 1e3)
+    paths = write_wim_outputs(result, out_dir, limits)
+    n_multi = sum(1 for e in result["events"] if e["multiple_presence"])
+    print(f"weighed {result['record']['duration_s']:.0f} s of record in {elapsed:.1f} s: {len(result['vehicles'])} "
+          f"truck(s), {result['cars']} car(s) counted, {len(result['events'])} event(s) ({n_multi} with several trucks)")
+    print("written: " + ", ".join(str(p) for p in paths))
+    return 0
