@@ -60,6 +60,9 @@ class SimulationResult:
     road : RoadProfile
         The profile the wheels ran over.
     bridge_length_m : float
+    vehicle_velocity : ndarray (n_t, n_vehicle_dof) or None
+        Rates of the vehicle DOFs (with ``modal_displacement``, ``modal_velocity`` and
+        ``vehicle_displacement`` the whole state at every step: where a continued run starts).
     """
 
     time_s: np.ndarray
@@ -76,6 +79,7 @@ class SimulationResult:
     static_correction: bool = False
     identification: Any = None  # core.identification.IdentificationResult, when identified
     extra: dict = field(default_factory=dict)
+    vehicle_velocity: np.ndarray | None = None
 
     def to_arrays(self) -> dict[str, np.ndarray]:
         """Every time series as named arrays (:func:`result_arrays` of :meth:`to_dict`)."""

@@ -82,6 +82,27 @@ class SolverSettings:
 
 
 @dataclass(frozen=True)
+class InitialState:
+    """A state to start a simulation from instead of rest: a run continued from an earlier one.
+
+    Parameters
+    ----------
+    modal_displacement, modal_velocity : ndarray (n_modes,)
+        The bridge's modal coordinates q and q̇ at t = 0 (mass-normalised modes, as
+        :attr:`SimulationResult.modal_displacement`).
+    vehicles : tuple
+        One entry per vehicle: ``None`` (at rest in static equilibrium on the road under its
+        wheels, as without an initial state) or ``(z, ż)``, its DOFs and their rates at t = 0
+        (its block of :attr:`SimulationResult.vehicle_displacement` and ``vehicle_velocity``).
+        Shorter than the vehicles: the rest start at rest.
+    """
+
+    modal_displacement: np.ndarray
+    modal_velocity: np.ndarray
+    vehicles: tuple = ()
+
+
+@dataclass(frozen=True)
 class _Contacts:
     """All wheels of all vehicles, flattened (internal)."""
 
@@ -247,7 +268,8 @@ def _check_growth(integrator: str, dt: float, t_s: float, q: np.ndarray, z: np.n
 
 def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile | RoughnessSpec | None,
              stations: Sequence[Station] = (), settings: SolverSettings = SolverSettings(),
-             progress: Callable[[float], None] | None = None) -> SimulationResult:
+             progress: Callable[[float], None] | None = None,
+             initial_state: InitialState | None = None) -> SimulationResult:
     """Simulate vehicles crossing a bridge.
 
     Parameters
@@ -262,6 +284,10 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     settings : SolverSettings
     progress : callable, optional
         Called with the fraction done (0..1) as the time loop advances.
+    initial_state : InitialState, optional
+        Where the bridge (and any vehicle given one) starts, instead of at rest: a run split in
+        time continues exactly where the previous part stopped (the integrators are one-step
+        methods). Vehicles without a state start in static equilibrium on the deflected deck.
 
     Returns
     -------
@@ -353,15 +379,22 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     # At rest in static equilibrium at the start positions. A wheel already on the span meets a
     # bridge deflected under it (the static modal response to the static loads), not a step load;
     # q̇ = 0, which is also where the accelerometer option starts its velocity integral.
-    if n_m:
+    if initial_state is not None:
+        q[0] = _state_vector(initial_state.modal_displacement, n_m, "modal_displacement")
+        qd[0] = _state_vector(initial_state.modal_velocity, n_m, "modal_velocity")
+    elif n_m:
         q[0] = (phi[0].T @ contacts.static_load) / omega2
     n_axles = contacts.axle_static_load.size
     wheels_per_axle = np.bincount(contacts.axle, minlength=n_axles)
     support = r[0] - phi[0] @ q[0]  # road height under each wheel on the deflected deck (m, up)
     support_at_axle = np.bincount(contacts.axle, weights=support, minlength=n_axles) / wheels_per_axle
+    given = () if initial_state is None else tuple(initial_state.vehicles)
     base = 0
     for iv, mod in enumerate(models):
-        if mod.n_dof:
+        if iv < len(given) and given[iv] is not None:
+            z[0, base:base + mod.n_dof] = _state_vector(given[iv][0], mod.n_dof, f"vehicles.{iv}")
+            zd[0, base:base + mod.n_dof] = _state_vector(given[iv][1], mod.n_dof, f"vehicles.{iv}")
+        elif mod.n_dof:
             z[0, base:base + mod.n_dof] = mod.equilibrium_on_road(support_at_axle[contacts.axle_vehicle == iv])
         base += mod.n_dof
     args = (omega2, c2, phi, vdphi, on, r, rd, contacts.dof_map, contacts.stiffness, contacts.damping,
@@ -387,9 +420,16 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
             progress(b / (n_t - 1))
 
     result = _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::stride],
-                              y_c[::stride], phi[::stride], forces, released, q, qd, qdd, z, profile)
+                              y_c[::stride], phi[::stride], forces, released, q, qd, qdd, z, profile, zd)
     result.extra["road"] = _road_info(road)
     return result
+
+
+def _state_vector(values, n: int, name: str) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"initial_state.{name}: expected {n} finite values, got shape {v.shape}")
+    return v
 
 
 def _road_info(road) -> dict:
@@ -413,7 +453,7 @@ def _road_profile(road, x_lo: float, x_hi: float) -> RoadProfile:
 
 
 def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, y_c, phi_c, forces, released,
-                     q, qd, qdd, z, profile) -> SimulationResult:
+                     q, qd, qdd, z, profile, zd=None) -> SimulationResult:
     n_axles = contacts.axle_static_load.size
     wheels_of_axle = np.zeros((forces.shape[1], n_axles))
     wheels_of_axle[np.arange(forces.shape[1]), contacts.axle] = 1.0
@@ -451,4 +491,4 @@ def _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c, 
                             axles=axles, stations=out, modal_displacement=q, modal_velocity=qd,
                             modal_acceleration=qdd, vehicle_displacement=z, road=profile,
                             bridge_length_m=bridge.length_m, bridge_width_m=bridge.width_m,
-                            static_correction=correct)
+                            static_correction=correct, vehicle_velocity=zd)
