@@ -1,6 +1,7 @@
 """Writing files so that a failure leaves nothing half-written."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
@@ -28,19 +29,18 @@ def _new_file_mode(path: Path) -> int:
     return 0o666 & ~umask
 
 
-def atomic_write(path, write) -> Path:
-    """Write a file atomically: ``write(binary_file)`` fills a temporary file that replaces ``path``.
-
-    The temporary file lives in the target directory (so that :func:`os.replace` is atomic) and
-    is removed if ``write`` raises, leaving any previous ``path`` untouched.
-    """
+@contextlib.contextmanager
+def atomic_path(path):
+    """A temporary path in ``path``'s directory (so that :func:`os.replace` is atomic) that replaces
+    ``path``, flushed to disk and with the old file's permissions, when the ``with`` block ends
+    without an error, and is removed otherwise (for a library that writes files by name, e.g. HDF5)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
+        yield Path(tmp)
+        with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
         os.chmod(tmp, _new_file_mode(path))  # mkstemp creates the file private (0o600)
         os.replace(tmp, path)
@@ -50,7 +50,17 @@ def atomic_write(path, write) -> Path:
         except FileNotFoundError:
             pass
         raise
-    return path
+
+
+def atomic_write(path, write) -> Path:
+    """Write a file atomically: ``write(binary_file)`` fills a temporary file that replaces ``path``.
+
+    The temporary file lives in the target directory (so that :func:`os.replace` is atomic) and
+    is removed if ``write`` raises, leaving any previous ``path`` untouched.
+    """
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        write(fh)
+    return Path(path)
 
 
 def write_json_atomic(data: dict, path: str | os.PathLike) -> Path:
