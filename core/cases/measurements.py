@@ -114,6 +114,17 @@ def read_records(source: str | Path | io.TextIOBase) -> Records:
     if len(rows) < 4:
         raise CaseError("measurements", "needs a header and at least 3 rows of data")
     header = [h.strip() for h in rows[0][1]]
+    keys, factors = parse_header(header)
+    data, line_of = parse_rows(rows[1:], header)
+    check_finite(data, line_of, header, rows[1:])
+    data *= np.asarray(factors)
+    time = data[:, 0]
+    check_time(time, line_of)
+    return Records(time_s=time, channels={k: data[:, j + 1] for j, k in enumerate(keys)}, hits=hits)
+
+
+def parse_header(header: Sequence[str]) -> tuple[list[tuple[str, str]], list[float]]:
+    """The channels ``(station, channel)`` of a header row (``time`` first) and each column's factor to SI."""
     time_match = _TIME_HEADER.match(header[0]) if header else None
     if not time_match:
         raise CaseError("measurements", "the first column must be 'time' (s)")
@@ -129,9 +140,15 @@ def read_records(source: str | Path | io.TextIOBase) -> Records:
             raise CaseError("measurements", f"duplicate column {key[0]}.{key[1]}")
         keys.append(key)
         factors.append(_unit_factor(h, m.group(2), m.group(3)))
-    data = np.empty((len(rows) - 1, len(header)))
-    line_of = np.array([n for n, _ in rows[1:]])
-    for i, (n, row) in enumerate(rows[1:]):
+    return keys, factors
+
+
+def parse_rows(rows: Sequence[tuple[int, list[str]]], header: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Data rows ``(line number, values)`` as numbers (n_rows, n_columns) and their line numbers;
+    a row of the wrong length or with a value that is no number is refused naming its line."""
+    data = np.empty((len(rows), len(header)))
+    line_of = np.array([n for n, _ in rows], dtype=np.int64)
+    for i, (n, row) in enumerate(rows):
         if len(row) != len(header):
             raise CaseError("measurements", f"row {n}: {len(row)} values, the header has {len(header)}")
         try:
@@ -140,27 +157,42 @@ def read_records(source: str | Path | io.TextIOBase) -> Records:
             j = next(j for j, v in enumerate(row) if not _is_number(v))
             raise CaseError("measurements", f"row {n}: not a number in column {header[j]!r}: "
                             f"{row[j].strip()!r}") from None
+    return data, line_of
+
+
+def check_finite(data: np.ndarray, line_of: np.ndarray, header: Sequence[str],
+                 rows: Sequence[tuple[int, list[str]]]) -> None:
+    """Refuse NaN and infinities, naming the first row and column (``rows`` as :func:`parse_rows` had them)."""
     bad = np.argwhere(~np.isfinite(data))
     if bad.size:
         i, j = bad[0]
         raise CaseError("measurements", f"row {line_of[i]}: values must be finite numbers "
-                        f"(column {header[j]!r}: {rows[i + 1][1][j].strip()!r})")
-    data *= np.asarray(factors)
-    time = data[:, 0]
+                        f"(column {header[j]!r}: {rows[i][1][j].strip()!r})")
+
+
+def check_time(time: np.ndarray, line_of: np.ndarray, step: float | None = None) -> None:
+    """Refuse a time column that does not increase strictly with a uniform step, naming the row.
+
+    The step is the mean step of ``time`` unless ``step`` is given (a file read in parts: its
+    first step); each step may differ from it by 1e-6 of it plus 1e-9 s.
+    """
     dt = np.diff(time)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         i = bad[0] + 1
         raise CaseError("measurements", f"row {line_of[i]}: time must increase strictly "
                         f"(t = {time[i]:g} s after {time[i - 1]:g} s)")
-    tol = 1e-6 * dt.mean() + 1e-9
-    if np.any(np.abs(dt - dt.mean()) > tol):
+    if not dt.size:
+        return
+    ref = dt.mean() if step is None else step
+    first = dt[0] if step is None else step
+    tol = 1e-6 * ref + 1e-9
+    if np.any(np.abs(dt - ref) > tol):
         # Name the first row whose step differs from the first step (a gap or a jitter).
-        differ = np.flatnonzero(np.abs(dt - dt[0]) > tol)
-        i = (differ[0] if differ.size else int(np.argmax(np.abs(dt - dt.mean())))) + 1
+        differ = np.flatnonzero(np.abs(dt - first) > tol)
+        i = (differ[0] if differ.size else int(np.argmax(np.abs(dt - ref)))) + 1
         raise CaseError("measurements", f"row {line_of[i]}: the time step must be uniform (step "
-                        f"{dt[i - 1]:g} s here, {dt[0]:g} s at the start); resample the records first")
-    return Records(time_s=time, channels={k: data[:, j + 1] for j, k in enumerate(keys)}, hits=hits)
+                        f"{dt[i - 1]:g} s here, {first:g} s at the start); resample the records first")
 
 
 #: A detector hit in a measurements file: ``# hit,VEHICLE,AXLE,X_M,TIME_S``.
@@ -176,6 +208,10 @@ def _read_hits(lines: Sequence[str]) -> tuple:
         if not line.startswith(HIT_PREFIX):
             continue
         parts = [p.strip() for p in line[len(HIT_PREFIX):].split(",")]
+        if len(parts) == 3:
+            raise CaseError("measurements", f"row {n}: '# hit,LANE,X_M,TIME_S' is an unlabelled hit of a continuous "
+                            "record (axleload wim weighs those); here each hit names its vehicle and axle: "
+                            "'# hit,VEHICLE,AXLE,X_M,TIME_S'")
         try:
             vehicle, axle = int(parts[0]), int(parts[1])
             x, t = float(parts[2]), float(parts[3])
