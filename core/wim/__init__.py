@@ -7,9 +7,10 @@ offsets and drift with temperature; cars cross too and are counted, not weighed.
 turns such a record into a per-vehicle table:
 
 * :mod:`~core.wim.record`: the continuous record (:class:`StreamRecord`: channels on one uniform
-  clock, unlabelled detector hits), its file formats and chunked reading;
-* :mod:`~core.wim.stream`: a simulated traffic stream (Poisson arrivals in each lane, trucks and
-  cars, every vehicle simulated with all others on the bridge) with its truth;
+  clock, unlabelled detector hits); :mod:`~core.wim.formats`: its CSV and HDF5 files and chunked
+  reading (windows in bounded memory);
+* :mod:`~core.wim.traffic`, :mod:`~core.wim.stream`: a simulated traffic stream (Poisson arrivals in
+  each lane, trucks and cars, every vehicle simulated with all others on the bridge) with its truth;
 * :mod:`~core.wim.baseline`, :mod:`~core.wim.events`: offsets and drift removed, vehicle events
   found and grouped;
 * :mod:`~core.wim.axles`, :mod:`~core.wim.lateral`: axle count, spacings, speed, lane and lateral
