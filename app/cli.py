@@ -49,10 +49,11 @@ def format_validation_error(err: ValidationError) -> str:
     return "\n".join(lines)
 
 
-def load_case_file(path: str | Path):
-    """Read and validate a case file; returns the pydantic :class:`app.schemas.CaseSchema`."""
+def load_case_file(path: str | Path, schema=None):
+    """Read and validate a case file; returns the pydantic :class:`app.schemas.CaseSchema` (or ``schema``'s)."""
     from .schemas import CaseSchema
 
+    schema = schema or CaseSchema
     path = Path(path)
     try:
         text = path.read_text()
@@ -63,7 +64,7 @@ def load_case_file(path: str | Path):
     except json.JSONDecodeError as exc:
         raise InputError(None, f"{path}: not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno})") from None
     try:
-        case = CaseSchema.model_validate(data)
+        case = schema.model_validate(data)
     except ValidationError as exc:
         raise InputError(None, format_validation_error(exc)) from None
     file = getattr(case.bridge, "file", None)
@@ -182,12 +183,12 @@ def _cmd_presets(args) -> int:
     from core import presets
 
     if args.action == "show":
-        if args.name not in presets.names():
-            raise InputError(None, f"unknown preset {args.name!r}; known: {', '.join(presets.names())}")
+        if args.name not in presets.all_names():
+            raise InputError(None, f"unknown preset {args.name!r}; known: {', '.join(presets.all_names())}")
         print(json.dumps(presets.preset(args.name), indent=2))
         return 0
-    width = max(len(n) for n in presets.names())
-    for name in presets.names():
+    width = max(len(n) for n in presets.all_names())
+    for name in presets.all_names():
         print(f"{name:<{width}}  {presets.describe(name)}")
     return 0
 
@@ -438,6 +439,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=1, help="seed of the truck population (default 1)")
     p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md")
     p.set_defaults(func=_cmd_study)
+    from . import cli_stream
+
+    cli_stream.add_parsers(sub)
     return parser
 
 

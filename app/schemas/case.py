@@ -21,6 +21,20 @@ def _deck_extent(bridge) -> tuple[float, float] | None:
     return None
 
 
+def check_stations(stations, bridge) -> list[str]:
+    """The stations' names, checked unique, and each station on the deck where the case states it."""
+    names = [s.name for s in stations]
+    if len(set(names)) != len(names):
+        raise ValueError("stations: station names must be unique")
+    extent = _deck_extent(bridge)
+    if extent is not None:
+        length, width = extent
+        for i, st in enumerate(stations):
+            if not on_deck(st.x, st.y, length, width):
+                raise ValueError(f"stations.{i}: {off_deck_message(st.name, st.x, st.y, length, width)}")
+    return names
+
+
 class CaseSchema(_Model):
     """One crossing: a bridge, vehicles, the road, where to measure, and how to solve."""
     __qualname__ = "Case"  # the name the API and error messages use
@@ -34,15 +48,8 @@ class CaseSchema(_Model):
 
     @model_validator(mode="after")
     def _station_names(self):
-        names = [s.name for s in self.stations]
-        if len(set(names)) != len(names):
-            raise ValueError("stations: station names must be unique")
+        names = check_stations(self.stations, self.bridge)
         extent = _deck_extent(self.bridge)
-        if extent is not None:
-            length, width = extent
-            for i, st in enumerate(self.stations):
-                if not on_deck(st.x, st.y, length, width):
-                    raise ValueError(f"stations.{i}: {off_deck_message(st.name, st.x, st.y, length, width)}")
         if self.identification is not None:
             for field_name in ("stations", "accelerometers"):
                 unknown = [n for n in getattr(self.identification, field_name) if n not in names]

@@ -126,19 +126,62 @@ def set_path(case: dict, path: str, value, strict: bool = False) -> None:
         node[last] = copy.deepcopy(value)
 
 
+#: The weigh-in-motion installation of the traffic targets (issue 17), as a case file of
+#: ``axleload stream simulate`` (app/schemas/wim.py): the paper's slab, two lanes (y = 2 and 6 m),
+#: seven strain gauges across mid-span, two near the entry support, three accelerometers not on one
+#: line, axle detectors 4 m and 1 m before the bridge; an hour at 300 trucks/h plus 800 cars/h.
+#: Equal to :func:`core.wim.installation.default_installation` (a test keeps them equal).
+_WIM = {
+    "bridge": copy.deepcopy(_BASELINE["bridge"]),
+    "stations": ([{"name": f"G{i}", "x": 6.0, "y": float(i)} for i in range(1, 8)]
+                 + [{"name": "E1", "x": 0.5, "y": 2.0}, {"name": "E2", "x": 0.5, "y": 6.0},
+                    {"name": "A1", "x": 3.0, "y": 2.0}, {"name": "A2", "x": 6.0, "y": 6.0},
+                    {"name": "A3", "x": 9.0, "y": 3.5}]),
+    "lanes": [{"y": 2.0}, {"y": 6.0}],
+    "kinematics": {"source": "detectors", "positions": [-4.0, -1.0], "resolution": 0.001, "jitter": 0.0},
+    "identification": {"response": "strain", "stations": [f"G{i}" for i in range(1, 8)],
+                       "accelerometers": ["A1", "A2", "A3"]},
+    "traffic": {"trucks_per_h": [210.0, 90.0], "cars_per_h": [300.0, 500.0],
+                "truck_speed": {"mean": 20.0, "std": 2.5}, "car_speed": {"mean": 24.0, "std": 3.0},
+                "speed_range": [12.0, 33.0], "min_headway": 1.0, "wander": 0.15, "road": "good",
+                "platoon_share": 0.05, "run_up": 30.0, "seed": 1, "duration": 3600.0},
+    "noise": {"strain_rms": 0.2e-6, "deflection_rms": 2e-6, "acceleration_rms": 0.002,
+              "offsets": {"strain": 30e-6, "deflection": 1e-4, "acceleration": 0.005},
+              "drift": {"strain_per_hour": 3e-6, "period": 86400.0}, "seed": None},
+    "solver": {"time_step": 0.001, "integrator": "rk4"},
+    "sample_rate": 500.0,
+}
+#: Installation presets (not crossings: no vehicles; ``axleload stream simulate`` reads them).
+_INSTALLATIONS = {"wim": ("weigh-in-motion installation of the traffic targets: paper slab, two lanes, 7 mid-span "
+                          "and 2 entry strain gauges, 3 accelerometers, detectors; an hour at 300 trucks/h + cars",
+                          _WIM)}
+
+
 def names() -> list[str]:
     """Preset names, in the order of the paper's Table 2."""
     return list(_VARIANTS)
 
 
+def installation_names() -> list[str]:
+    """Names of the installation presets (:data:`_INSTALLATIONS`): case files of ``stream simulate``."""
+    return list(_INSTALLATIONS)
+
+
+def all_names() -> list[str]:
+    """Every preset: the paper's crossings, then the installations."""
+    return names() + installation_names()
+
+
 def describe(name: str) -> str:
-    return _VARIANTS[name][0]
+    return _INSTALLATIONS[name][0] if name in _INSTALLATIONS else _VARIANTS[name][0]
 
 
 def preset(name: str) -> dict:
     """The case file of a preset (a fresh copy)."""
+    if name in _INSTALLATIONS:
+        return copy.deepcopy(_INSTALLATIONS[name][1])
     if name not in _VARIANTS:
-        raise KeyError(f"unknown preset {name!r}; known: {', '.join(_VARIANTS)}")
+        raise KeyError(f"unknown preset {name!r}; known: {', '.join(all_names())}")
     case = copy.deepcopy(_BASELINE)
     for path, value in _VARIANTS[name][1].items():
         set_path(case, path, value)
