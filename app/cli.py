@@ -295,6 +295,10 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_study(args) -> int:
+    if args.what == "stream":
+        from .cli_wim import study_stream
+
+        return study_stream(args)
     from core import study_csv, study_markdown
 
     from .study import run_accuracy_study
@@ -432,16 +436,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="calibrated model file to write (JSON)")
     p.set_defaults(func=_cmd_calibrate)
     p = sub.add_parser("study", help="accuracy study over simulated traffic (COST 323)")
-    p.add_argument("what", choices=["accuracy"])
+    p.add_argument("what", choices=["accuracy", "stream"],
+                   help="accuracy: trucks crossing alone; stream: a continuous two-lane record weighed as an "
+                        "installation does it (CASE: an installation case with a traffic block, default the wim "
+                        "preset)")
     p.add_argument("case", nargs="?", help="case giving the bridge, stations, road and identification settings "
                                            "(default: the baseline bridge in the realistic setting of docs/accuracy.md)")
-    p.add_argument("--trucks", type=int, default=100, help="number of trucks (default 100)")
-    p.add_argument("--seed", type=int, default=1, help="seed of the truck population (default 1)")
-    p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md")
+    p.add_argument("--trucks", type=int, default=100, help="accuracy: number of trucks (default 100)")
+    p.add_argument("--seed", type=int, default=1, help="seed of the truck population or traffic (default 1)")
+    p.add_argument("--duration", type=float, default=600.0, help="stream: record length (s, default 600)")
+    p.add_argument("--setting", choices=["realistic", "idealised"], default="realistic",
+                   help="stream: the truth and model (default realistic: model error, calibrated)")
+    p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md "
+                                                         "(stream: stream_accuracy.json, stream_accuracy.md)")
     p.set_defaults(func=_cmd_study)
-    from . import cli_stream
+    from . import cli_stream, cli_wim
 
     cli_stream.add_parsers(sub)
+    cli_wim.add_parsers(sub)
     return parser
 
 

@@ -67,3 +67,47 @@ def _cmd_wim(args) -> int:
           f"truck(s), {result['cars']} car(s) counted, {len(result['events'])} event(s) ({n_multi} with several trucks)")
     print("written: " + ", ".join(str(p) for p in paths))
     return 0
+
+
+def study_stream(args) -> int:
+    """``axleload study stream [CASE] --duration S --seed N -o DIR``: simulate a stream, weigh it with
+    and without detectors, score both (``DIR/stream_accuracy.json`` and ``.md``)."""
+    from core import IDEALISED_STREAM, StreamSetting, presets, run_stream_study, stream_markdown, write_json_atomic
+
+    from .cli import _Progress
+    from .cli_stream import load_wim_case
+
+    if args.case is None:
+        from .schemas.wim import WimCaseSchema
+
+        case = WimCaseSchema.model_validate(presets.preset("wim"))
+    else:
+        case = load_wim_case(args.case)
+    if not (10.0 <= args.duration <= 14400.0):
+        raise InputError(None, f"--duration: must be within 10..14400 s, got {args.duration:g}")
+    if args.seed < 0:
+        raise InputError(None, f"--seed: must be ≥ 0, got {args.seed}")
+    out_dir = Path(args.output)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(None, f"-o: {out_dir} exists and is not a directory")
+    installation = case.to_installation()
+    kinds = ("detectors", "records") if installation.kinematics == "detectors" else ("records",)
+    setting = StreamSetting() if args.setting == "realistic" else IDEALISED_STREAM
+    progress = _Progress(f"{args.duration:g} s stream")
+    try:
+        study = run_stream_study(installation, case.traffic.to_core(seed=args.seed), args.duration, seed=args.seed,
+                                 noise=case.noise.to_core(args.seed, case.kinematics), setting=setting,
+                                 kinematics=kinds, progress=progress)
+    finally:
+        progress.close()
+    from core import atomic_write
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    command = " ".join(f"axleload study stream {args.case or ''} --duration {args.duration:g} --seed {args.seed} "
+                       f"--setting {args.setting} -o {args.output}".split())
+    md = stream_markdown(study) + f"\nReproduce: `{command}`\n"
+    write_json_atomic(study, out_dir / "stream_accuracy.json")
+    atomic_write(out_dir / "stream_accuracy.md", lambda fh: fh.write(md.encode()))
+    print(md)
+    print(f"written: {out_dir / 'stream_accuracy.json'}, {out_dir / 'stream_accuracy.md'}")
+    return 0
