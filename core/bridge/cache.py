@@ -9,6 +9,9 @@ remembered under a key derived from the spec's *content*:
 * Fields are read from the (frozen) dataclass, nested dataclasses included; numbers are written
   as floats in ``repr`` form (so ``12`` and ``12.0`` give the same key), containers as lists and
   dict keys sorted, so the key does not depend on how the spec was typed in.
+* A field whose metadata has :data:`OMIT_AT_DEFAULT` is left out while it holds its default (a
+  support option added to the beam and plate specs later: ``0.0`` and ``None``), so specs that do
+  not use it key as they did before it existed.
 * ``token`` is ``spec.cache_token()`` when the spec has that method: a
   :class:`~core.bridge.modal_file.ModalFileSpec` returns the sha256 of the file it points at, so
   editing the file (same path, new content) gives a new key.
@@ -63,6 +66,7 @@ from .base import ModalModel
 __all__ = [
     "CACHE_FORMAT_VERSION",
     "MEMORY_CACHE_SIZE",
+    "OMIT_AT_DEFAULT",
     "STATIC_FIELD_FORMAT_VERSION",
     "CacheInfo",
     "cache_info",
@@ -76,6 +80,10 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
+#: Field metadata: a spec field so marked is left out of the key while it holds its default, so
+#: an option added to a spec later leaves the keys of specs that do not use it (and their disk
+#: entries) as they were.
+OMIT_AT_DEFAULT = "axleload.cache.omit_at_default"
 #: Bump when the key recipe or the disk layout changes: old entries then simply stop matching.
 CACHE_FORMAT_VERSION = 1
 #: Bump when the static-field key recipe or the arrays a model stores for a field change.
@@ -125,7 +133,8 @@ def _canonical(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {
             "__class__": _class_name(value),
-            "fields": {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)},
+            "fields": {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)
+                       if not _omitted(f, getattr(value, f.name))},
         }
     if isinstance(value, np.ndarray):
         return {"__ndarray__": str(value.dtype), "shape": list(value.shape), "data": _canonical(value.tolist())}
@@ -136,6 +145,17 @@ def _canonical(value: Any) -> Any:
     if isinstance(value, dict):
         return {str(k): _canonical(v) for k, v in value.items()}
     raise TypeError(f"cannot derive a cache key from a {type(value).__name__} value ({value!r})")
+
+
+def _omitted(f: dataclasses.Field, value) -> bool:
+    """A field marked :data:`OMIT_AT_DEFAULT` that holds its default (an option added to a spec later)."""
+    if not f.metadata.get(OMIT_AT_DEFAULT):
+        return False
+    default = f.default
+    if value is None or default is None:
+        return value is default
+    return (isinstance(value, (int, float)) and not isinstance(value, bool) and isinstance(default, (int, float))
+            and float(value) == float(default))
 
 
 def cache_key(spec) -> str:
