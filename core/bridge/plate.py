@@ -34,6 +34,24 @@ first and then Kronecker-multiplied.
 * ``"ss-free"`` (default): simply supported at ``x = 0`` and ``x = L``, long edges ``y = 0, W``
   free — a one-span slab bridge.
 * ``"ss-all"``: all four edges simply supported (Navier plate; used for verification).
+
+Support options at ``x = 0`` and ``x = L`` (:mod:`core.bridge.restraint`), in either case:
+
+* ``support_rotational_stiffness`` ``k_r`` (N·m/rad per metre of edge): ``½ ∫ k_r (∂w/∂x)² dy``
+  along the edge, i.e. ``K += k_r · e_θ e_θᵀ ⊗ My`` with ``e_θ`` the edge node's slope DOF along x
+  and ``My = ∫ Y Y dy`` (the 1-D mass-like matrix across the width); ``math.inf`` clamps the edge
+  (removes the slope DOF, as a simple support removes the value DOF);
+* ``bearing_stiffness`` ``k_v`` (N/m per metre of edge): ``K += k_v · e_w e_wᵀ ⊗ My`` on the edge's
+  value DOF, which then stays free instead of being removed; None (default) is rigid;
+* ``softened_zone``: D times ``factor`` for ``start_m ≤ x ≤ end_m``. D then depends on x only, so
+  ``K`` keeps its Kronecker form with the x-factors ``Mx, Gx, Cx, Bx`` of the stiffness replaced
+  by their ``D(x)/D``-weighted integrals (exact; the mass keeps the plain ``Mx``). Put the zone's
+  edges on element boundaries (multiples of ``L / nx``): an element cut by an edge is integrated
+  exactly but its cubic cannot follow the jump in curvature, and the error is then of order ``h``
+  instead of ``h⁴`` (f1 ≈ 1e-3 off at ``nx = 24`` on the 12 m test slab, against 3e-7 with the
+  edges on boundaries).
+
+At their defaults the options change nothing (the same matrices, bit for bit, and the same cache key).
 """
 from __future__ import annotations
 
@@ -48,8 +66,9 @@ import numpy as np
 
 from . import hermite
 from .base import ModalModel
-from .plate_fe import PlateFE, _free_1d, _free_dofs, _interpolation, _points
+from .plate_fe import PlateFE, _free_1d, _free_dofs, _free_x, _interpolation, _points
 from .plate_field import PlateField
+from .restraint import SoftenedZone, normalise_options, option_field, restraint_of
 
 __all__ = ["PlateFE", "PlateField", "PlateModel", "PlateSpec", "SUPPORTS"]
 
@@ -90,6 +109,13 @@ class PlateSpec:
         Number of elements along x and y.
     supports : {"ss-free", "ss-all"}
         Edge conditions (see the module docstring).
+    support_rotational_stiffness : float or (float, float)
+        Rotational springs along ``x = 0`` and ``x = L`` (N·m/rad per metre of edge), one value for
+        both or ``(at x = 0, at x = L)``; 0 pinned (default), ``math.inf`` clamped.
+    bearing_stiffness : float, (float, float) or None
+        Vertical bearing springs along those edges (N/m per metre of edge); None (default) rigid.
+    softened_zone : SoftenedZone, mapping or None
+        D times ``factor`` for ``start_m ≤ x ≤ end_m`` (m).
     """
 
     length_m: float
@@ -103,6 +129,9 @@ class PlateSpec:
     nx: int
     ny: int
     supports: str = "ss-free"
+    support_rotational_stiffness: float | tuple[float, float] = option_field(0.0)
+    bearing_stiffness: float | tuple[float, float] | None = option_field(None)
+    softened_zone: SoftenedZone | None = option_field(None)
 
     def __post_init__(self):
         def real(name):
@@ -124,8 +153,9 @@ class PlateSpec:
                 raise ValueError(f"{name}: must be a positive integer, got {value!r}")
         if self.supports not in SUPPORTS:
             raise ValueError(f"supports: must be one of {SUPPORTS}, got {self.supports!r}")
-        # x = 0 and x = L are simply supported in every support case.
-        n_free = _free_1d(self.nx, True).size * _free_1d(self.ny, self.supports == "ss-all").size
+        normalise_options(self)
+        restraint_of(self, float(self.length_m))  # raises ValueError naming a bad option
+        n_free = _free_x(self).size * _free_1d(self.ny, self.supports == "ss-all").size
         if self.n_modes >= n_free - 1:
             raise ValueError(
                 f"n_modes: {self.n_modes} modes need a finer mesh than {self.nx}×{self.ny} "

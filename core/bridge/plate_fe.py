@@ -4,11 +4,13 @@ of the Bogner–Fox–Schmit mesh, interpolation matrices at points, and the eig
 """
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import hermite
+from .restraint import kept_dofs, restraint_of, zone_matrices
 
 if TYPE_CHECKING:  # for annotations; the functions import it, few runs need it
     import scipy.sparse as sp
@@ -21,9 +23,18 @@ _DENSE_MAX_DOFS = 300
 
 def _free_dofs(spec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Kept 1-D DOFs along x and y, and the full-DOF index of each free 2-D DOF (the FE order)."""
-    free_x = _free_1d(spec.nx, True)
+    free_x = _free_x(spec)
     free_y = _free_1d(spec.ny, spec.supports == "ss-all")
     return free_x, free_y, (free_x[:, None] * hermite.n_dofs(spec.ny) + free_y[None, :]).ravel()
+
+
+def _free_x(spec) -> np.ndarray:
+    """Kept 1-D DOFs along x: a rigid bearing at ``x = 0, L`` removes the end's value DOF (a simple
+    support), a clamped edge (infinite rotational stiffness) its slope DOF too."""
+    r = restraint_of(spec, spec.length_m)
+    if r.is_plain:
+        return _free_1d(spec.nx, True)
+    return kept_dofs(spec.nx, *(math.isinf(k) for k in r.bearing + r.rotational))
 
 
 def _free_1d(n_el: int, supported_ends: bool) -> np.ndarray:
@@ -130,9 +141,16 @@ class PlateFE:
 
         hx = hermite.matrices(spec.length_m, spec.nx)
         hy = hermite.matrices(spec.width_m, spec.ny)
+        restraint = restraint_of(spec, spec.length_m)
+        # A softened zone: D varies with x only, so the stiffness keeps its Kronecker form with the
+        # x-factors weighted by D(x)/D (exactly; the mass factor Mx stays unweighted).
+        kx = hx
+        if restraint.zone is not None:
+            zone = zone_matrices(spec.length_m, spec.nx, restraint.zone)
+            kx = [sp.csr_matrix(m + (restraint.zone.factor - 1.0) * z) for m, z in zip(hx, zone)]
         # The kept DOFs are a Cartesian product, so reducing the 1-D factors then taking Kronecker
         # products gives exactly the reduced 2-D matrices, in the order of ``self.free``.
-        rx = [m[free_x][:, free_x] for m in hx]
+        rx = [m[free_x][:, free_x] for m in kx]
         ry = [m[free_y][:, free_y] for m in hy]
         mx, gx, cx, bx = rx
         my, gy, cy, by = ry
@@ -144,6 +162,12 @@ class PlateFE:
             + (2.0 * (1.0 - nu)) * sp.kron(gx, gy)
         )
         self.K = (spec.flexural_rigidity * bending).tocsc()
+        # Edge springs along x = 0 and x = L, per metre of edge: ½ ∫ k (∂w/∂x)² dy on the slope DOFs
+        # and ½ ∫ k_v w² dy on the value DOFs, i.e. the spring diagonal along x ⊗ ∫ Y Y dy.
+        springs = restraint.end_springs(self.n_x_dofs)[free_x]
+        if springs.any():
+            self.K = (self.K + sp.kron(sp.diags(springs), my)).tocsc()
+        mx = hx.mass[free_x][:, free_x] if kx is not hx else mx
         self.M = (spec.mass_per_area * sp.kron(mx, my)).tocsc()
         self._full_to_free = np.full(self.n_full, -1, dtype=np.int64)
         self._full_to_free[self.free] = np.arange(self.n_free)
