@@ -2,6 +2,9 @@
 
 Mode j: ``φ_j(x) = √(2/(μL)) · sin(jπx/L)`` (mass-normalised: ``∫ μ φ_j² dx = 1``) and
 ``ω_j = (jπ/L)² √(EI/μ)``. The beam ignores ``y``.
+
+With end springs or a softened zone (:mod:`core.bridge.restraint`) the sines no longer apply and
+the spec builds the finite-element beam of :mod:`core.bridge.fe_beam` instead.
 """
 from __future__ import annotations
 
@@ -11,11 +14,12 @@ import numpy as np
 
 from .deck import on_deck
 from .base import ModalModel
+from .restraint import SoftenedZone, normalise_options, option_field, restraint_of
 
 
 @dataclass(frozen=True)
 class BeamSpec:
-    """A simply supported beam.
+    """A beam: simply supported, or with end springs and a softened zone.
 
     Parameters
     ----------
@@ -31,6 +35,19 @@ class BeamSpec:
         Number of modes kept.
     bottom_fibre_m : float or None
         Neutral axis to bottom fibre (m); needed only for strain.
+    support_rotational_stiffness : float or (float, float)
+        End rotational springs ``k_r`` (N·m/rad), end moment ``M = k_r θ``: one value for both
+        ends or ``(at x = 0, at x = L)``; 0 pinned (default), ``math.inf`` clamped. The partly
+        fixed beam of issue 21 ("springs that take 20 % off the mid-span moment of a central
+        load") has ``k_r = 4 EI / (3 L)`` (:func:`core.bridge.fe_beam.rotational_stiffness_for_moment_reduction`,
+        the example :data:`core.bridge.fe_beam.PARTLY_FIXED_20M`).
+    bearing_stiffness : float, (float, float) or None
+        Vertical bearing springs ``k_v`` (N/m) at the ends; None (default) or ``math.inf`` rigid.
+    softened_zone : SoftenedZone, mapping or None
+        EI times ``factor`` for ``start_m ≤ x ≤ end_m`` (m).
+
+    Without the last three (their defaults) the beam has its closed-form modes (:class:`BeamModel`);
+    with any of them it is the finite-element beam of :mod:`core.bridge.fe_beam`.
     """
 
     length_m: float
@@ -39,9 +56,25 @@ class BeamSpec:
     damping_ratio: float = 0.0
     n_modes: int = 10
     bottom_fibre_m: float | None = None
+    support_rotational_stiffness: float | tuple[float, float] = option_field(0.0)
+    bearing_stiffness: float | tuple[float, float] | None = option_field(None)
+    softened_zone: SoftenedZone | None = option_field(None)
 
-    def build(self) -> "BeamModel":
-        return BeamModel(self)
+    def __post_init__(self):
+        normalise_options(self)
+        restraint_of(self, float(self.length_m))  # raises ValueError naming a bad option
+
+    @property
+    def closed_form(self) -> bool:
+        """Whether the beam is simply supported with a uniform EI (sine modes)."""
+        return restraint_of(self, float(self.length_m)).is_plain
+
+    def build(self) -> ModalModel:
+        if self.closed_form:
+            return BeamModel(self)
+        from .fe_beam import FEBeamModel  # only a restrained beam needs the FE machinery
+
+        return FEBeamModel(self)
 
 
 class BeamModel(ModalModel):
