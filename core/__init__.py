@@ -24,6 +24,7 @@ __version__ = "0.1.0"
 _MODULES: dict[str, tuple[str, ...]] = {
     "core.bridge.beam": ("BeamSpec",),
     "core.bridge.plate": ("PlateSpec",),
+    "core.bridge.restraint": ("SoftenedZone",),
     "core.bridge.modal_file": ("ModalFileSpec", "read_modes", "write_modes"),
     "core.bridge.base": ("ModalModel",),
     "core.bridge.gridded": ("ModalFileModel",),
