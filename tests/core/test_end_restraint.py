@@ -389,7 +389,7 @@ def test_plate_with_springs_and_no_poisson_is_the_spring_beam():
     """ν = 0 and free long edges: y-uniform modes are exact plate modes, the beam with EI = D W,
     k = k_r W (per metre × width), μ = ρh W. κ = k_r L/D (κ_v = k_v L³/D); the first two beam roots
     appear among the plate's frequencies to 1e-6 and 1e-5: the 24-element BFS mesh's own error,
-    h⁴-convergent (6e-7 and 4e-6 at κ = 10)."""
+    h⁴-convergent (6e-7 and 5e-6 at κ = 10)."""
     spec0 = PlateSpec(**{**PLATE, "poisson_ratio": 0.0, "width_m": 4.0}, nx=24, ny=2)
     cases = [({"support_rotational_stiffness": kappa * spec0.flexural_rigidity / 12.0}, equal_spring_roots(kappa, 2))
              for kappa in (4 / 3, 10.0)]
