@@ -399,6 +399,8 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
         segments += 1
         res = _simulate_segment(model, seg, k_a, y, carried, road, solver_stations, sim_settings)
         n_t = res.time_s.size
+        if cut is not None and cut - k_a > n_t - 1:  # every vehicle has left by the cut: a cluster's end
+            cut = None
         k_end = k_a + n_t - 1 if cut is None else cut
         out.segment(res, seg, k_a, k_end + (1 if cut is None else 0))
         n = k_end - k_a
@@ -407,13 +409,14 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
         carried = {}
         if cut is not None:
             base = 0
+            active = []
             for s in seg:
                 n_dof = s.vehicle.vehicle.linear_model().n_dof
-                if s.k_out > cut:
+                if s.t_exit > cut * dt:  # its last axle still before x = L: it goes on in the next segment
                     carried[s.vehicle.index] = (res.vehicle_displacement[n, base:base + n_dof].copy(),
                                                 res.vehicle_velocity[n, base:base + n_dof].copy())
+                    active.append(s)
                 base += n_dof
-            active = [s for s in seg if s.k_out > cut]
             k_state = cut
         else:
             active = []
@@ -449,8 +452,9 @@ class _Span:
 
     def __init__(self, v: StreamVehicle, run_up_m: float, length_m: float, dt: float):
         self.vehicle = v
+        self.t_exit = v.time_at(length_m, v.wheelbase_m)
         self.k_in = int(math.floor((v.time_at(-run_up_m) - _GUARD_S) / dt))
-        self.k_out = int(math.ceil(v.time_at(length_m, v.wheelbase_m) / dt)) + 1
+        self.k_out = int(math.ceil(self.t_exit / dt)) + 1
 
 
 def _simulate_segment(model, seg, k_a, y, carried, road, stations, settings):
