@@ -5,13 +5,39 @@ from typing import Annotated, Literal, Union
 
 from pydantic import Field, model_validator
 
-from core import BeamSpec, ModalFileSpec, PlateSpec
+from core import BeamSpec, ModalFileSpec, PlateSpec, SoftenedZone
 
 from .base import DampingRatio, _Model
 
+Stiffness = Annotated[float, Field(ge=0, le=1e16, allow_inf_nan=False)]
+Bearing = Annotated[float, Field(gt=0, le=1e16, allow_inf_nan=False)]
+
+
+class SoftenedZoneSchema(_Model):
+    """A stretch of the span whose bending stiffness is ``factor`` times the rest's (a cracked or
+    stiffened part of the deck: a truth the identification model does not know)."""
+    __qualname__ = "SoftenedZone"  # the name the API and error messages use
+    start: float = Field(ge=0, le=500, description="Where the zone starts along x (m)")
+    end: float = Field(gt=0, le=500, description="Where it ends (m), after start and at most the span")
+    factor: float = Field(gt=0, le=10, description="Bending stiffness in the zone over that outside it, 0 < factor ≤ 10")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.end <= self.start:
+            raise ValueError("end: must be after start")
+        return self
+
+    def to_core(self) -> SoftenedZone:
+        return SoftenedZone(start_m=self.start, end_m=self.end, factor=self.factor)
+
+
+def _pair(value):
+    return tuple(value) if isinstance(value, list) else value
+
 
 class BeamBridgeSchema(_Model):
-    """Simply supported Euler–Bernoulli beam (closed-form modes); stations and vehicles ignore y."""
+    """Euler–Bernoulli beam on two supports: simply supported (closed-form modes), or with rotational
+    restraint, bearings or a softened zone (Hermite finite elements); stations and vehicles ignore y."""
     __qualname__ = "BeamBridge"  # the name the API and error messages use
 
     kind: Literal["beam"]
@@ -22,11 +48,32 @@ class BeamBridgeSchema(_Model):
     n_modes: int = Field(10, ge=1, le=500, description="Modes kept, 1..500")
     bottom_fibre_distance: float | None = Field(
         None, gt=0, description="Neutral axis to bottom fibre (m); needed for strain (else strain is null)")
+    support_rotational_stiffness: Stiffness | Annotated[list[Stiffness], Field(min_length=2, max_length=2)] = Field(
+        0.0, description="Rotational restraint at each end (N·m/rad): one value for both or [at x = 0, at x = length]; "
+                         "0 pinned (closed-form modes), about 1e6·EI/length or more fixed; any restraint, bearing "
+                         "or softened zone switches to Hermite finite elements")
+    bearing_stiffness: Bearing | Annotated[list[Bearing], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="Vertical stiffness of each end's bearing (N/m): one value or a pair; null rigid")
+    softened_zone: SoftenedZoneSchema | None = Field(None, description="A zone of the span with another EI")
+
+    @model_validator(mode="after")
+    def _options(self):
+        if self.softened_zone is not None and self.softened_zone.end > self.length:
+            raise ValueError("softened_zone.end: must be at most the span (length)")
+        if self.has_options and self.n_modes > 100:
+            raise ValueError("n_modes: at most 100 with support options or a softened zone (finite elements)")
+        return self
+
+    @property
+    def has_options(self) -> bool:
+        return bool(self.support_rotational_stiffness) or self.bearing_stiffness is not None or \
+            self.softened_zone is not None
 
     def to_core(self) -> BeamSpec:
         return BeamSpec(length_m=self.length, flexural_rigidity_nm2=self.flexural_rigidity,
                         mass_per_length_kg_m=self.mass_per_length, damping_ratio=self.damping_ratio,
-                        n_modes=self.n_modes, bottom_fibre_m=self.bottom_fibre_distance)
+                        n_modes=self.n_modes, bottom_fibre_m=self.bottom_fibre_distance,
+                        **_options(self))
 
 
 class MeshSchema(_Model):
@@ -52,6 +99,14 @@ class PlateBridgeSchema(_Model):
     supports: Literal["ss-free", "ss-all"] = Field(
         "ss-free", description="'ss-free': simply supported at x = 0 and x = length, long edges free; "
                                "'ss-all': all four edges simply supported")
+    support_rotational_stiffness: Stiffness | Annotated[list[Stiffness], Field(min_length=2, max_length=2)] = Field(
+        0.0, description="Rotational restraint along the supported edges x = 0 and x = length (N·m/rad per metre of "
+                         "edge): one value for both or a pair; 0 pinned")
+    bearing_stiffness: Bearing | Annotated[list[Bearing], Field(min_length=2, max_length=2)] | None = Field(
+        None, description="Vertical bearing stiffness along those edges (N/m per metre of edge); null rigid")
+    softened_zone: SoftenedZoneSchema | None = Field(
+        None, description="A zone of the span with another D; start and end at multiples of length / mesh.nx keep "
+                          "the elements' accuracy")
 
     @model_validator(mode="after")
     def _spec(self):
@@ -62,7 +117,21 @@ class PlateBridgeSchema(_Model):
         return PlateSpec(length_m=self.length, width_m=self.width, thickness_m=self.thickness,
                          density_kg_m3=self.density, elastic_modulus_pa=self.elastic_modulus,
                          poisson_ratio=self.poisson_ratio, damping_ratio=self.damping_ratio,
-                         n_modes=self.n_modes, nx=self.mesh.nx, ny=self.mesh.ny, supports=self.supports)
+                         n_modes=self.n_modes, nx=self.mesh.nx, ny=self.mesh.ny, supports=self.supports,
+                         **_options(self))
+
+
+def _options(bridge) -> dict:
+    """The support options a bridge schema sets, for its spec (none given: the spec's defaults, so the
+    modes cache keys a plain bridge as before)."""
+    out = {}
+    if bridge.support_rotational_stiffness:
+        out["support_rotational_stiffness"] = _pair(bridge.support_rotational_stiffness)
+    if bridge.bearing_stiffness is not None:
+        out["bearing_stiffness"] = _pair(bridge.bearing_stiffness)
+    if bridge.softened_zone is not None:
+        out["softened_zone"] = bridge.softened_zone.to_core()
+    return out
 
 
 class ModalFileBridgeSchema(_Model):

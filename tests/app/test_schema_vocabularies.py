@@ -16,3 +16,16 @@ def test_presets_as_core_cases_equal_what_the_schema_makes_of_them():
 
     for name in presets.names():
         assert presets.case(name) == CaseSchema.model_validate(presets.preset(name)).to_core(), name
+
+
+def test_support_options_reach_the_engine():
+    """The case file's support options (issue: harder truths) build the beam with end springs: the
+    issue's partly fixed 20 m beam has its first frequency at 5.51 Hz where the pinned one has 4.53 Hz."""
+    from app.schemas.bridge import BeamBridgeSchema
+
+    beam = {"kind": "beam", "length": 20.0, "flexural_rigidity": 1.33e10, "mass_per_length": 1.0e4, "n_modes": 5}
+    pinned = BeamBridgeSchema.model_validate(beam).to_core()
+    assert pinned.support_rotational_stiffness == 0.0  # a plain beam keys the modes cache as before
+    partly = BeamBridgeSchema.model_validate({**beam, "support_rotational_stiffness": 8.867e8}).to_core().build()
+    assert round(float(partly.frequencies_hz[0]), 2) == 5.51
+    assert round(float(pinned.build().frequencies_hz[0]), 2) == 4.53
