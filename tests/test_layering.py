@@ -19,7 +19,7 @@ CORE = ROOT / "core"
 #: identification → the field → case workflows → studies). A package's modules all sit in its
 #: layer; keep in step with docs/architecture.md.
 LAYERS = [
-    ("foundation", {"core.errors", "core.fileio"}),
+    ("foundation", {"core.errors", "core.fileio", "core._compiled"}),
     ("vehicles", {"core.vehicles"}),
     ("bridge", {"core.bridge"}),
     ("responses", {"core.responses"}),

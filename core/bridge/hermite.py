@@ -26,7 +26,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
+
+# Compiled (core.bridge._jit), through the package's kernels façade; re-exported: callers use hermite's names.
+from ._kernels import line_values, line_values_and_slopes, line_window_average, point_weights  # noqa: F401
 
 if TYPE_CHECKING:  # for annotations; the functions import it, few runs need it
     import scipy.sparse as sp
@@ -54,7 +56,8 @@ __all__ = [
 
 _SIDES = ("left", "right", "average")
 # A point this close to a node (as a fraction of the element length) is "on" the node, so that
-# x = 3 * (L / n) computed in floating point still finds the node it was meant to hit.
+# x = 3 * (L / n) computed in floating point still finds the node it was meant to hit. The compiled
+# element search (core.bridge._jit) has its own copy of this constant.
 _NODE_SNAP = 1e-9
 
 
@@ -327,86 +330,9 @@ def basis(x, length: float, n_el: int, order: int = 0, side: str = "right") -> t
 
 
 # ---------------------------------------------------------------------------------------------
-# Compiled evaluation of fields along x
+# Fields along x (the compiled evaluation is in core.bridge._jit: line_values,
+# line_values_and_slopes, line_window_average, point_weights)
 # ---------------------------------------------------------------------------------------------
-
-
-@njit(cache=True, inline="always")
-def _element_of(x, length, n_el):
-    """Element and local coordinate of a point in ``[0, length]``, as :func:`locate` (``side="right"``)."""
-    u = min(max(x, 0.0), length) * (n_el / length)
-    e = min(max(int(np.floor(u + _NODE_SNAP)), 0), n_el - 1)
-    return e, min(max(u - e, 0.0), 1.0)
-
-
-@njit(cache=True)
-def line_values(coef, length, n_el, x, order, tol, out):
-    """Values (``order`` 0) or x-slopes (``order`` 1) of 1-D Hermite fields at points, into ``out``.
-
-    ``coef`` (n_dofs, k) holds ``k`` fields on the grid (one column each); row ``p`` of ``out``
-    (n_points, k) gets ``Σ_a N_a(x_p) coef[2e + a, :]``, or 0 for a point further than ``tol`` (m)
-    outside ``[0, length]`` (or NaN). Points are placed in elements as :func:`locate` does with
-    ``side="right"`` (the same element and local coordinate, the same four terms), so a point
-    costs 4·k multiply-adds and no temporary arrays.
-    """
-    if order == 2:  # values and slopes together
-        raise ValueError("order must be 0 or 1 (line_values_and_slopes gives both)")
-    _line_values(coef, length, n_el, x, order, tol, out, out)
-
-
-@njit(cache=True)
-def line_values_and_slopes(coef, length, n_el, x, values, slopes):
-    """:func:`line_values` of orders 0 and 1 at once (one element search per point), for points on the grid."""
-    _line_values(coef, length, n_el, x, 2, np.inf, values, slopes)
-
-
-@njit(cache=True, inline="always")
-def _shape_values(t, le):
-    """N1..N4 at local coordinate ``t`` of an element of length ``le`` (see the module docstring)."""
-    t2 = t * t
-    t3 = t2 * t
-    return 1.0 - 3.0 * t2 + 2.0 * t3, le * (t - 2.0 * t2 + t3), 3.0 * t2 - 2.0 * t3, le * (t3 - t2)
-
-
-@njit(cache=True, inline="always")
-def _shape_slopes(t, le):
-    """dN1/dx..dN4/dx at local coordinate ``t`` (1/m for N1, N3; dimensionless for N2, N4)."""
-    a = 6.0 * (t * t - t) / le
-    return a, 1.0 - 4.0 * t + 3.0 * t * t, -a, 3.0 * t * t - 2.0 * t
-
-
-@njit(cache=True, inline="always")
-def _line_values(coef, length, n_el, x, order, tol, out, out_slope):
-    """Order 0 or 1 into ``out``; order 2: values into ``out`` and slopes into ``out_slope``."""
-    le = length / n_el
-    k = coef.shape[1]
-    for p in range(x.size):
-        xp = x[p]
-        if not (xp >= -tol and xp <= length + tol):
-            for j in range(k):
-                out[p, j] = 0.0
-                out_slope[p, j] = 0.0
-            continue
-        e, t = _element_of(xp, length, n_el)
-        d = 2 * e
-        n1, n2, n3, n4 = _shape_slopes(t, le) if order == 1 else _shape_values(t, le)
-        for j in range(k):
-            out[p, j] = n1 * coef[d, j] + n2 * coef[d + 1, j] + n3 * coef[d + 2, j] + n4 * coef[d + 3, j]
-        if order == 2:
-            n1, n2, n3, n4 = _shape_slopes(t, le)
-            for j in range(k):
-                out_slope[p, j] = (n1 * coef[d, j] + n2 * coef[d + 1, j] + n3 * coef[d + 2, j]
-                                   + n4 * coef[d + 3, j])
-
-
-@njit(cache=True)
-def point_weights(u, length, n_el, w):
-    """Dense basis values ``w`` (n_dofs,) at one point ``u`` in ``[0, length]``: ``w · c`` is the field
-    there. Returns the element ``e``: only ``w[2e:2e + 4]`` are non-zero."""
-    e, t = _element_of(u, length, n_el)
-    w[:] = 0.0
-    w[2 * e], w[2 * e + 1], w[2 * e + 2], w[2 * e + 3] = _shape_values(t, length / n_el)
-    return e
 
 
 def check_on_grid(x: np.ndarray, length: float) -> None:
@@ -418,53 +344,9 @@ def check_on_grid(x: np.ndarray, length: float) -> None:
             raise ValueError(f"points must lie within [0, {length}] m; got range [{lo}, {hi}]")
 
 
-@njit(cache=True, inline="always")
-def _integrated_shapes(t, le):
-    """``∫_0^ξ N_k dx`` (m) over the first ``t`` (local coordinate) of an element of length ``le``."""
-    t2 = t * t
-    t3 = t2 * t
-    t4 = t3 * t
-    return (le * (t - t3 + 0.5 * t4), le * le * (0.5 * t2 - 2.0 * t3 / 3.0 + 0.25 * t4), le * (t3 - 0.5 * t4),
-            le * le * (0.25 * t4 - t3 / 3.0))
-
-
 def cumulative_integrals(coef: np.ndarray, length: float, n_el: int) -> np.ndarray:
     """``∫_0^{x_i}`` of each field ``coef`` (n_dofs, k) at the nodes, shape (n_el + 1, k)."""
     le = length / n_el
     v0, s0, v1, s1 = (coef[2 * np.arange(n_el) + r] for r in range(4))
     per_element = le * (0.5 * (v0 + v1) + (le / 12.0) * (s0 - s1))  # exact ∫ of the element's cubic
     return np.vstack([np.zeros((1, coef.shape[1])), np.cumsum(per_element, axis=0)])
-
-
-@njit(cache=True)
-def line_window_average(coef, cumulative, length, n_el, x, a, tol, out):
-    """Averages of 1-D Hermite fields over windows ``[x − a/2, x + a/2]``, into ``out`` (n, k).
-
-    The window is clipped to ``[0, length]`` but the average is over its whole length ``a`` (the
-    part beyond an end counts as zero); a point further than ``tol`` (m) off ``[0, length]`` (or
-    NaN) gives 0. Each average is a difference of the fields' antiderivative at the window's ends
-    (``cumulative`` from :func:`cumulative_integrals`), so a point costs two partial-element
-    integrals whatever the window's length.
-    """
-    k = coef.shape[1]
-    le = length / n_el
-    inv_a = 1.0 / a
-    for p in range(x.size):
-        xp = x[p]
-        if not (xp >= -tol and xp <= length + tol):
-            for j in range(k):
-                out[p, j] = 0.0
-            continue
-        # ∫_0^u = the whole elements before u (cumulative) + the part of u's element, at both ends;
-        # the helpers are inlined (numba compiles calls to them markedly slower).
-        e1, t = _element_of(min(max(xp + 0.5 * a, 0.0), length), length, n_el)
-        a0, a1, a2, a3 = _integrated_shapes(t, le)
-        e0, t = _element_of(min(max(xp - 0.5 * a, 0.0), length), length, n_el)
-        b0, b1, b2, b3 = _integrated_shapes(t, le)
-        d1, d0 = 2 * e1, 2 * e0
-        for j in range(k):
-            upper = (cumulative[e1, j] + a0 * coef[d1, j] + a1 * coef[d1 + 1, j] + a2 * coef[d1 + 2, j]
-                     + a3 * coef[d1 + 3, j])
-            lower = (cumulative[e0, j] + b0 * coef[d0, j] + b1 * coef[d0 + 1, j] + b2 * coef[d0 + 2, j]
-                     + b3 * coef[d0 + 3, j])
-            out[p, j] = (upper - lower) * inv_a

@@ -24,7 +24,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from . import _kernels
+from ._kernels import plate_patch_average  # noqa: F401 - compiled (see _jit); a plate field calls it from here
 
 #: Default tyre contact patch (m): AASHTO LRFD design tyre, 10 in × 20 in.
 DEFAULT_LENGTH_M = 0.25
@@ -62,84 +64,8 @@ def averages(response: str, width_m: float) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------
-# Exact averages of bicubic BFS fields
+# Exact averages of bicubic BFS fields (compiled: core.vehicles._jit)
 # ---------------------------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def _hermite_integrals(t0, t1, le, out):
-    """∫ N_k dx over local coordinates [t0, t1] of an element of length ``le`` (m), into ``out[4]``."""
-    # Antiderivatives in ξ of N1 = 1 − 3ξ² + 2ξ³, N2 = le(ξ − 2ξ² + ξ³), N3 = 3ξ² − 2ξ³, N4 = le(ξ³ − ξ²).
-    a0 = t0 - t0**3 + 0.5 * t0**4
-    a1 = t1 - t1**3 + 0.5 * t1**4
-    b0 = 0.5 * t0**2 - 2.0 * t0**3 / 3.0 + 0.25 * t0**4
-    b1 = 0.5 * t1**2 - 2.0 * t1**3 / 3.0 + 0.25 * t1**4
-    c0 = t0**3 - 0.5 * t0**4
-    c1 = t1**3 - 0.5 * t1**4
-    d0 = 0.25 * t0**4 - t0**3 / 3.0
-    d1 = 0.25 * t1**4 - t1**3 / 3.0
-    out[0] = le * (a1 - a0)
-    out[1] = le * le * (b1 - b0)
-    out[2] = le * (c1 - c0)
-    out[3] = le * le * (d1 - d0)
-
-
-@njit(cache=True)
-def _pieces(u0, u1, n_el, le, elems, integrals):
-    """Split [u0, u1] (m) at element boundaries; per piece its element and basis integrals."""
-    e0 = min(int(np.floor(u0 / le)), n_el - 1)
-    e1 = min(int(np.floor(u1 / le)), n_el - 1)
-    n = 0
-    for e in range(e0, e1 + 1):
-        lo = max(u0, e * le)
-        hi = min(u1, (e + 1) * le)
-        if hi <= lo and e1 > e0:
-            continue
-        elems[n] = e
-        _hermite_integrals((lo - e * le) / le, (hi - e * le) / le, le, integrals[n])
-        n += 1
-    return n
-
-
-@njit(cache=True)
-def plate_patch_average(blocks, nx, ny, length, width, x, y, a, b, out):
-    """Exact patch averages of a bicubic field at points (see :class:`core.responses.influence._PlateField`).
-
-    ``blocks[ex * ny + ey]`` holds the 16 coefficients of element (ex, ey) (row-major 4 × 4);
-    points off the deck give 0. The average is over the whole patch ``a × b`` (m): the part beyond a
-    deck edge (over a support) adds nothing to the station's response.
-    """
-    lex = length / nx
-    ley = width / ny
-    max_x = int(np.ceil(a / lex)) + 2
-    max_y = int(np.ceil(b / ley)) + 2
-    ex = np.empty(max_x, np.int64)
-    ey = np.empty(max_y, np.int64)
-    ix = np.empty((max_x, 4))
-    iy = np.empty((max_y, 4))
-    tol_x = 1e-9 * max(length, 1.0)
-    tol_y = 1e-9 * max(width, 1.0)
-    for p in range(x.size):
-        xp, yp = x[p], y[p]
-        if xp < -tol_x or xp > length + tol_x or yp < -tol_y or yp > width + tol_y:
-            out[p] = 0.0
-            continue
-        x0 = min(max(xp - 0.5 * a, 0.0), length)
-        x1 = min(max(xp + 0.5 * a, 0.0), length)
-        y0 = min(max(yp - 0.5 * b, 0.0), width)
-        y1 = min(max(yp + 0.5 * b, 0.0), width)
-        nxp = _pieces(x0, x1, nx, lex, ex, ix)
-        nyp = _pieces(y0, y1, ny, ley, ey, iy)
-        acc = 0.0
-        for i in range(nxp):
-            for j in range(nyp):
-                base = (ex[i] * ny + ey[j])
-                for r in range(4):
-                    row = 0.0
-                    for c in range(4):
-                        row += blocks[base, 4 * r + c] * iy[j, c]
-                    acc += ix[i, r] * row
-        out[p] = acc / (a * b)  # the part of the patch beyond the deck's edge carries its share elsewhere
 
 
 def patch_weights(u, half, length, n_el, n_dofs):
@@ -152,7 +78,7 @@ def patch_weights(u, half, length, n_el, n_dofs):
     elems = np.empty(cap, np.int64)
     integrals = np.empty((cap, 4))
     w = np.zeros(n_dofs)
-    for i in range(_pieces(lo, hi, n_el, le, elems, integrals)):
+    for i in range(_kernels.element_pieces(lo, hi, n_el, le, elems, integrals)):
         w[2 * elems[i]:2 * elems[i] + 4] += integrals[i]
     return w / (2.0 * half)
 
