@@ -113,10 +113,11 @@ def weigh_record(record: StreamRecord, installation: Installation, model=None,
 
 def weigh_file(path, installation: Installation, model=None, settings: FindSettings = FindSettings(),
                model_uncertainty: float = 0.0, model_label: str = "the installation's bridge model",
-               window_s: float = WINDOW_S, overlap_s: float = OVERLAP_S,
+               window_s: float = WINDOW_S, overlap_s: float = OVERLAP_S, keep_forces: bool = False,
                progress: Callable[[float], None] | None = None) -> dict:
     """Find and weigh every vehicle of a record file, window by window (bounded memory);
-    ``progress`` is called with the seconds of record weighed so far.
+    ``progress`` is called with the seconds of record weighed so far; ``keep_forces`` as in
+    :func:`weigh_events` (the forces of every weighed vehicle are then held until the end).
 
     Windows of ``window_s`` overlap by ``overlap_s``; each event is taken from the window in whose
     own part (the window less half the overlap at each inner edge) it starts, so no event is
@@ -140,7 +141,8 @@ def weigh_file(path, installation: Installation, model=None, settings: FindSetti
                       f"this event lasts {ev.end_s - ev.start_s:.1f} s, longer than half the windows' overlap "
                       f"({overlap_s:g} s): it may have been cut at a window's edge",))
                   for ev in find_vehicles(current, installation, model, settings) if own_lo <= ev.start_s < own_hi]
-        part = weigh_events(events, installation, model, model_uncertainty, first_index=len(out["events"]))
+        part = weigh_events(events, installation, model, model_uncertainty, first_index=len(out["events"]),
+                            keep_forces=keep_forces)
         offset = len(out["vehicles"])
         for row in part["events"]:
             row["vehicles"] = [i + offset for i in row["vehicles"]]
