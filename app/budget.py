@@ -13,7 +13,9 @@ with an :class:`InputError` that names the field and the limit (a 422 over the A
 - **result size**: values written per step (time, 3 per station, 3 per axle) × ``n_steps``, at
   most ``max_result_values`` (JSON: about 20 bytes a value);
 - **eigen-solve**: a plate's FE degrees of freedom × modes asked, at most ``max_plate_dof_modes``;
-- **plot grids** (``/api/bridges``): grid points × modes, at most ``max_grid_values``.
+- **plot grids** (``/api/bridges``): grid points × modes, at most ``max_grid_values``;
+- **a simulated stream's record** (``POST /api/streams``): samples × channels (duration × sample
+  rate × stations, held in memory by the worker), at most ``max_result_values``.
 
 A bridge read from a modes file states its length and modes only in the file: the steps and
 work of such a case are costed by the worker once it has read the file (:func:`check_case`
@@ -75,6 +77,18 @@ def check_grid(n_points: int, n_modes: int | None, limits: Limits, field: str = 
     if values > limits.max_grid_values:
         raise InputError(field, f"{n_points:,} grid points × {n_modes or 1} mode(s) = {values:,} values, over the "
                          f"limit of {limits.max_grid_values:,} (AXLELOAD_MAX_GRID_VALUES); use a coarser grid")
+
+
+def check_stream(duration_s: float, sample_rate_hz: float, n_channels: int, limits: Limits,
+                 field: str = "duration") -> None:
+    """A simulated stream's record (samples × channels) within ``max_result_values``."""
+    samples = math.floor(duration_s * sample_rate_hz + 1e-9)
+    values = samples * n_channels
+    if values > limits.max_result_values:
+        longest = limits.max_result_values / (sample_rate_hz * n_channels)
+        raise InputError(field, f"{duration_s:g} s at {sample_rate_hz:g} Hz × {n_channels} channels = {values:,} record "
+                         f"values, over the limit of {limits.max_result_values:,} (AXLELOAD_MAX_RESULT_VALUES): at "
+                         f"most {math.floor(longest):,} s here; simulate a shorter stream or fewer stations")
 
 
 def _n_axles(vehicle) -> int:

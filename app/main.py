@@ -20,7 +20,7 @@ from core import CaseError
 
 from .errors import InputError
 from .http_cache import CacheControlMiddleware
-from .routers import bridges, dashboard, files, identify, jobs, models, system, with_field_locs
+from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .security import Guard
 from .service import JobService, ServiceUnavailable
 from .settings import Settings
@@ -123,7 +123,7 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
         return JSONResponse(status_code=503, content={"detail": str(exc)}, headers={"Retry-After": "10"})
 
     for router in (system.router, jobs.router, identify.router, bridges.router, files.router, models.router,
-                   dashboard.router):
+                   dashboard.router, traffic.router):
         app.include_router(router)
     # Compressed JSON and Plotly bundle (the inner middleware sets Cache-Control first).
     app.add_middleware(CacheControlMiddleware)

@@ -40,6 +40,9 @@ class JobKind(abc.ABC):
     #: Whether the result can be read before the job is successful (a file rewritten as the job goes
     #: on, kept when it fails); the format is then checked first, before the job's status.
     partial_result: ClassVar[bool] = False
+    #: Files of the job's directory that serve some of :attr:`result_formats` instead of ``result.json``
+    #: and ``result.npz``: format → (file name, media type).
+    result_files: ClassVar[dict[str, tuple[str, str]]] = {}
 
     def __init__(self, service: JobService):
         self.service = service

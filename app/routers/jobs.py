@@ -26,6 +26,7 @@ RESULT_RESPONSES = {
                          "or NPZ (the arrays)",
           "content": {"application/json": {"schema": {"type": "object"}},
                       "text/csv": {"schema": {"type": "string"}},
+                      "text/markdown": {"schema": {"type": "string"}},
                       "application/octet-stream": {"schema": {"type": "string", "format": "binary"}}}},
     **NOT_FOUND, **CONFLICT,
 }
@@ -95,6 +96,15 @@ def _result_response(path_json, path_npz, fmt: str, filename: str):
                              headers={"Content-Disposition": f'attachment; filename="{filename}.csv"'})
 
 
+def _kind_file(directory, name: str, media_type: str, stem: str):
+    """A result file a kind names for a format (:attr:`app.jobs.JobKind.result_files`)."""
+    path = directory / name
+    if not path.is_file():
+        raise HTTPException(404, "the result files of this job are missing; run it again")
+    suffix = name.rsplit(".", 1)[-1]
+    return FileResponse(path, media_type=media_type, filename=None if suffix == "json" else f"{stem}.{suffix}")
+
+
 def _partial_result(path, final: bool) -> Response | None:
     """A result rewritten while its job runs (a sweep's table) as one atomic rewrite left it (None if
     there is none yet).
@@ -133,10 +143,11 @@ SWEEP_TABLE = (
     "`result`) while the others still run.")
 
 
-@router.get("/jobs/{job_id}/result", summary="The result: JSON (default), CSV (one row per step) or NPZ",
+@router.get("/jobs/{job_id}/result", summary="The result: JSON (default), CSV (one row per step) or NPZ; "
+            "a wim job's: JSON, CSV or markdown (md)",
             response_class=Response, responses=RESULT_RESPONSES, operation_id="get_result",
             description=SWEEP_TABLE)
-def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", "npz"] = "json"):
+def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", "npz", "md"] = "json"):
     job = _job(service, job_id)
     kind = service.kind(job.kind)
     if kind.partial_result:
@@ -152,6 +163,8 @@ def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", 
                             + (f": {job.error}" if job.error else ""))
     if format not in kind.result_formats:
         raise _format_error(kind.format_refusal(format))
+    if format in kind.result_files:
+        return _kind_file(service.job_dir(job_id), *kind.result_files[format], f"axleload-{job_id[:8]}")
     return _result_response(service.result_file(job_id), service.result_file(job_id, "npz"), format,
                             f"axleload-{job_id[:8]}")
 

@@ -23,7 +23,8 @@ def list_presets() -> list[PresetInfo]:
 
 @router.get("/presets/{name}", responses={404: {"model": Problem, "description": "No such preset"}})
 def get_preset(name: str) -> dict:
-    """A preset as a case file (the paper's case studies)."""
-    if name not in presets.names():
+    """A preset as a case file: the paper's case studies (listed by ``GET /api/presets``), and the
+    installations of the traffic endpoints (``wim``: ``POST /api/streams``, ``POST /api/wim``)."""
+    if name not in presets.all_names():
         raise HTTPException(404, f"unknown preset {name[:64]!r}")
     return presets.preset(name)
