@@ -13,8 +13,8 @@ turns such a record into a per-vehicle table:
   each lane, trucks and cars, every vehicle simulated with all others on the bridge) with its truth;
 * :mod:`~core.wim.baseline`, :mod:`~core.wim.events`: offsets and drift removed, vehicle events
   found and grouped;
-* :mod:`~core.wim.axles`, :mod:`~core.wim.lateral`: axle count, spacings, speed, lane and lateral
-  position of each vehicle, from detector hits or from the records;
+* :mod:`~core.wim.axles`, :mod:`~core.wim.record_axles`, :mod:`~core.wim.lateral`: axle count,
+  spacings, speed, lane and lateral position of each vehicle, from detector hits or from the records;
 * :mod:`~core.wim.weigh`, :mod:`~core.wim.report`: each event identified, intervals, the vehicle
   table and the traffic report.
 

@@ -1,0 +1,408 @@
+"""Axles, spacings, speed and lane of each vehicle from the bridge's own records (no detectors).
+
+Used when ``installation.kinematics == "records"`` ("nothing on the road", free of axle
+detectors): :func:`axles_from_records` finds the vehicles of one event window from strain gauges
+near the entry support (the installation's ``axle_stations``, one or more under each lane), the
+line of gauges across mid-span and, when there are any, the accelerometers. The method and its
+references are in ``docs/method.md``; the constants below are its defaults.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.ndimage import gaussian_filter1d
+from scipy.optimize import least_squares
+from scipy.signal import find_peaks
+
+from .axles import MAX_AXLE_SPACING_M, SPEED_RANGE_M_S, AxleKinematics
+from .baseline import channel_names, noise_level
+from .installation import Installation
+from .lateral import ResponseTables, lane_bands, quasi_static, response_tables
+from .record import StreamRecord
+
+#: Gaussian smoothing (s) of the entry feature (the slope of an axle station's record).
+FEATURE_SMOOTH_S = 0.012
+#: An entry peak must exceed this many noise levels of the feature, and this share of the window's
+#: largest entry peak.
+FEATURE_SIGMA, FEATURE_SHARE = 4.0, 0.1
+#: A peak is another lane's axle seen across the deck where that lane's axle station shows a peak
+#: this many times larger within this time (s).
+CROSSTALK_RATIO, CROSSTALK_WINDOW_S = 3.0, 0.03
+#: Fitted axles lighter than this share of their vehicle's heaviest axle, or than this load (N), are dropped.
+MIN_AXLE_SHARE, MIN_AXLE_LOAD_N = 0.25, 1000.0
+#: Axles closer than this (m) are one.
+MIN_AXLE_SPACING_M = 0.6
+#: Every how many samples the speed search and the refinement read the records.
+SEARCH_STEP, REFINE_STEP = 4, 2
+#: Speed grids of the search: coarse relative step, then a fine one around the best (± one coarse step).
+SPEED_STEP_COARSE, SPEED_STEP_FINE = 0.05, 0.01
+#: Where activity shows no axle: a light vehicle of two axles this far apart (m).
+CAR_SPACING_M = 2.6
+#: A vehicle found from its entries whose load is below this share of the window's heaviest is dropped.
+MIN_VEHICLE_SHARE = 0.05
+
+
+def axle_stations_by_lane(installation: Installation) -> dict[int, list[str]]:
+    """The axle stations of each lane: each station belongs to the lane whose centre is nearest."""
+    out: dict[int, list[str]] = {}
+    for name in installation.axle_stations:
+        out.setdefault(installation.lane_of(installation.station(name).y_m), []).append(name)
+    return out
+
+
+def _slope(x: np.ndarray, dt_s: float) -> np.ndarray:
+    """The entry feature: the record's slope, Gaussian-smoothed over :data:`FEATURE_SMOOTH_S` (1/s)."""
+    return gaussian_filter1d(np.asarray(x, dtype=float), FEATURE_SMOOTH_S / dt_s, axis=0, order=1) / dt_s
+
+
+def _slope_gain(dt_s: float) -> float:
+    """Noise gain of :func:`_slope`: σ of the slope of unit white noise (1/s)."""
+    impulse = np.zeros(int(20 * FEATURE_SMOOTH_S / dt_s) + 1)
+    impulse[impulse.size // 2] = 1.0
+    return float(np.linalg.norm(_slope(impulse, dt_s)))
+
+
+def _entry_peaks(slopes: dict[int, np.ndarray], noise: dict[int, float], dt_s: float) -> dict[int, np.ndarray]:
+    """Sample indices of each lane's axle entries: peaks of its axle station's slope, above the
+    noise and a share of the largest, not another lane's axle seen across the deck."""
+    top = max((float(np.max(f, initial=0.0)) for f in slopes.values()), default=0.0)
+    near = max(1, int(round(CROSSTALK_WINDOW_S / dt_s)))
+    out = {}
+    for lane, f in slopes.items():
+        peaks, props = find_peaks(f, height=max(FEATURE_SIGMA * noise[lane], FEATURE_SHARE * top),
+                                  distance=max(1, int(round(0.02 / dt_s))))
+        keep = [i for i, h in zip(peaks, props["peak_heights"])
+                if all(np.max(g[max(0, i - near):i + near + 1]) < CROSSTALK_RATIO * h
+                       for other, g in slopes.items() if other != lane)]
+        out[lane] = np.array(keep, dtype=np.int64)
+    return out
+
+
+def _least_squares(H: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares coefficients of ``H w ≈ b`` by the normal equations (a few columns, many
+    rows), with a ridge of 1e-10 of their mean diagonal against a column that is all zero; also the
+    Cholesky-free inverse of the Gram matrix (for projections)."""
+    G = H.T @ H
+    G[np.diag_indices_from(G)] += 1e-10 * max(float(np.trace(G)) / max(G.shape[0], 1), 1e-300)
+    G_inv = np.linalg.inv(G)
+    return G_inv @ (H.T @ b), G_inv
+
+
+class _RecordsFit:
+    """The quasi-static records of one window against the model's response to trial vehicles.
+
+    A trial vehicle is a dict: ``lane``, ``y`` (m), ``v`` (m/s) and either ``peaks`` (times of its
+    axles' entry features, s from the window's start; the search) or ``t`` (when its front axle is
+    at x = 0) and ``s`` (spacings, m; the refinement). Rows are weighted per station by the
+    inverse of its records' RMS, so the entry gauges count as much as the mid-span ones; rows are
+    station-major (all samples of the first station, then the next).
+    """
+
+    def __init__(self, records: np.ndarray, dt_s: float, tables: ResponseTables, track_m, entry_column: dict,
+                 step: int = 1):
+        self.step = max(1, int(step))
+        records = records[::self.step]
+        self.n_t, self.n_s = records.shape
+        self.time = np.arange(self.n_t) * dt_s * self.step
+        rms = np.sqrt(np.mean(records**2, axis=0))
+        self.weights = 1.0 / np.maximum(rms, 1e-6 * rms.max(initial=0.0) + 1e-300)
+        self.b = (records * self.weights).T.ravel()
+        self.row_time = np.tile(self.time, self.n_s)
+        self.tables, self.track, self.entry_column = tables, track_m, entry_column
+        self._entry_x: dict[tuple[int, float, float], float] = {}
+        self.loads = np.zeros(0)
+
+    def entry_x(self, lane: int, y: float, v: float) -> float:
+        """x (m) of an axle when its entry feature peaks at the lane's axle station, at speed ``v``."""
+        key = (lane, round(y, 2), round(v, 1))
+        if key not in self._entry_x:
+            x = np.arange(-1.0, 3.0, 0.005)
+            h = self.tables.axle(x, y, self.track)[:, self.entry_column[lane]]
+            f = gaussian_filter1d(h, FEATURE_SMOOTH_S * v / 0.005, order=1)
+            self._entry_x[key] = float(x[int(np.argmax(f))])
+        return self._entry_x[key]
+
+    def offsets(self, trial: dict) -> tuple[float, np.ndarray]:
+        """(arrival time of the front axle at x = 0, offsets behind it) of a trial."""
+        if "peaks" in trial:
+            t = np.asarray(trial["peaks"], dtype=float)
+            arrival = t[0] - self.entry_x(trial["lane"], trial["y"], trial["v"]) / trial["v"]
+            return arrival, (t - t[0]) * trial["v"]
+        return trial["t"], np.concatenate([[0.0], np.cumsum(trial["s"])])
+
+    def columns(self, trial: dict, derivatives: bool = False):
+        """The trial's weighted influence columns (n_rows, n_axles), and with ``derivatives`` those
+        in x and in y."""
+        arrival, offsets = self.offsets(trial)
+        x = (self.time - arrival)[:, None] * trial["v"] - offsets[None, :]
+        cols = self.tables.columns(x, trial["y"], self.track, derivatives=derivatives)
+        cols = cols if derivatives else (cols,)
+        out = [(c * self.weights[:, None, None]).reshape(self.n_s * self.n_t, -1) for c in cols]
+        return tuple(out) if derivatives else out[0]
+
+    def solve(self, trials: list[dict]) -> float:
+        """Least-squares loads of every trial's axles (kept in ``self.loads``); the residual norm."""
+        H = np.hstack([self.columns(tr) for tr in trials]) if trials else np.zeros((self.b.size, 0))
+        self.loads = _least_squares(H, self.b)[0] if trials else np.zeros(0)
+        return float(np.linalg.norm(H @ self.loads - self.b))
+
+    def best_speed(self, trials: list[dict], k: int, speed_range) -> float:
+        """Trial ``k``'s speed by a grid search (coarse, then fine), the others held."""
+        others = [self.columns(tr) for i, tr in enumerate(trials) if i != k]
+        if others:
+            q, _ = np.linalg.qr(np.hstack(others))
+            b_perp = self.b - q @ (q.T @ self.b)
+        else:
+            q, b_perp = None, self.b
+
+        def score(v: float) -> float:
+            H = self.columns(dict(trials[k], v=float(v)))
+            if q is not None:
+                H = H - q @ (q.T @ H)
+            w, _ = _least_squares(H, b_perp)
+            return float(np.linalg.norm(H @ w - b_perp))
+
+        lo, hi = speed_range
+        grid = np.exp(np.arange(math.log(lo), math.log(hi) + 1e-12, SPEED_STEP_COARSE))
+        best = float(grid[int(np.argmin([score(v) for v in grid]))])
+        fine = best * np.exp(np.arange(-SPEED_STEP_COARSE, SPEED_STEP_COARSE + 1e-12, SPEED_STEP_FINE))
+        fine = fine[(fine >= lo) & (fine <= hi)]
+        return float(fine[int(np.argmin([score(v) for v in fine]))])
+
+    def refine(self, trials: list[dict], speed_range, max_spacing: float, bands, width: float) -> list[dict]:
+        """Every trial's arrival, speed, spacings and lateral position by nonlinear least squares
+        (variable projection: the loads solved for at each point; Kaufman's Jacobian)."""
+        if not trials:
+            return trials
+        half = 0.5 * (self.track or 0.0)
+        lo, hi, scale, layout, p0 = [], [], [], [], []
+        for tr in trials:
+            arrival, offsets = self.offsets(tr)
+            spacings = np.diff(offsets)
+            band = bands[tr["lane"]]
+            y_lo, y_hi = (max(band[0], half), min(band[1], width - half)) if width > 0 else (tr["y"] - 1, tr["y"] + 1)
+            p0 += [arrival, tr["v"], *spacings, tr["y"]]
+            lo += [arrival - 0.2, speed_range[0], *[MIN_AXLE_SPACING_M] * spacings.size, y_lo]
+            hi += [arrival + 0.2, speed_range[1], *[max_spacing + 1.0] * spacings.size, y_hi]
+            scale += [0.005, 0.1, *[0.02] * spacings.size, 0.05]
+            layout.append(spacings.size)
+        lo, hi = np.array(lo), np.array(hi)
+        p0 = np.clip(np.array(p0), lo, hi)
+
+        def unpack(p):
+            out, i = [], 0
+            for tr, n in zip(trials, layout):
+                out.append({"lane": tr["lane"], "t": float(p[i]), "v": float(p[i + 1]),
+                            "s": [float(x) for x in p[i + 2:i + 2 + n]], "y": float(p[i + 2 + n]),
+                            **({"light": True} if tr.get("light") else {})})
+                i += n + 3
+            return out
+
+        state = {}
+
+        def evaluate(p):
+            key = p.tobytes()
+            if state.get("key") != key:
+                parts = [self.columns(tr, derivatives=True) for tr in unpack(p)]
+                H = np.hstack([c[0] for c in parts])
+                w, G_inv = _least_squares(H, self.b)
+                state.update(key=key, parts=parts, H=H, w=w, G_inv=G_inv, r=H @ w - self.b)
+            return state
+
+        def jacobian(p):
+            st = evaluate(p)
+            out, a0 = [], 0
+            for tr, (_, hx, hy), n in zip(unpack(p), st["parts"], layout):
+                w = st["w"][a0:a0 + n + 1]
+                gx = hx * w[None, :]  # each axle's response moved by dx
+                out.append(-tr["v"] * gx.sum(axis=1))  # arrival
+                out.append((self.row_time - tr["t"]) * gx.sum(axis=1))  # speed
+                out += [-gx[:, j + 1:].sum(axis=1) for j in range(n)]  # spacing j moves the axles behind it
+                out.append((hy * w[None, :]).sum(axis=1))  # lateral position
+                a0 += n + 1
+            D = np.stack(out, axis=1)
+            return D - st["H"] @ (st["G_inv"] @ (st["H"].T @ D))
+
+        res = least_squares(lambda p: evaluate(p)["r"], p0, jac=jacobian, bounds=(lo, hi), x_scale=np.array(scale),
+                            method="trf", xtol=1e-6, ftol=1e-8, max_nfev=50)
+        out = unpack(res.x)
+        self.solve(out)
+        return out
+
+    def axle_loads(self, trials: list[dict]) -> list[np.ndarray]:
+        self.solve(trials)
+        sizes = [self.offsets(tr)[1].size for tr in trials]
+        return np.split(self.loads, np.cumsum(sizes)[:-1])
+
+
+def _keep_heavy(trials: list[dict], loads: list[np.ndarray], share: float) -> tuple[list[dict], bool]:
+    """Trials without their axles fitted lighter than ``share`` of the trial's heaviest (or than
+    :data:`MIN_AXLE_LOAD_N`); a trial left without any is dropped. Also whether any was dropped."""
+    out, changed = [], False
+    for tr, w in zip(trials, loads):
+        ok = (w >= share * np.max(w, initial=0.0)) & (w >= MIN_AXLE_LOAD_N)
+        changed |= not ok.all()
+        if not ok.any():
+            continue
+        if "peaks" in tr:
+            out.append(dict(tr, peaks=np.asarray(tr["peaks"])[ok]))
+        else:
+            offsets = np.concatenate([[0.0], np.cumsum(tr["s"])])[ok]
+            out.append(dict(tr, t=tr["t"] + offsets[0] / tr["v"], s=[float(x) for x in np.diff(offsets)]))
+    return out, changed
+
+
+def _search_speeds(search: _RecordsFit, trials: list[dict], speed_range, sweeps: int) -> None:
+    """Each trial's speed by :meth:`_RecordsFit.best_speed`, the others held, ``sweeps`` times round."""
+    for _ in range(sweeps):
+        for k in range(len(trials)):
+            trials[k]["v"] = search.best_speed(trials, k, speed_range)
+
+
+def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: float, bands, width: float) -> list[dict]:
+    """Refined trials, light axles dropped (and the fit repeated) until none is; a vehicle keeps two
+    axles at least, and one lighter than :data:`MIN_VEHICLE_SHARE` of the heaviest goes."""
+    for _ in range(4):
+        trials = fit.refine(trials, speed_range, max_spacing, bands, width)
+        loads = fit.axle_loads(trials)
+        kept, changed = _keep_heavy(trials, loads, MIN_AXLE_SHARE)
+        gross = {id(tr): float(np.sum(w)) for tr, w in zip(trials, loads)}
+        top = max(gross.values(), default=0.0)
+        light = [tr for tr in kept if len(tr["s"]) < 1 or
+                 (gross.get(id(tr), top) < MIN_VEHICLE_SHARE * top and not tr.get("light"))]
+        kept = [tr for tr in kept if not any(tr is x for x in light)]
+        if not changed and not light:
+            return kept
+        trials = kept
+    return trials
+
+
+def _light_vehicle(fit: _RecordsFit, trials: list[dict], weigh_rows: list[int], sigma: float, lanes_y,
+                   speed_range, t0_s: float) -> dict | None:
+    """A light vehicle where the weigh stations show activity the found vehicles leave unexplained,
+    at a time none of them is on the span (its axles too light for the entry gauges): two axles
+    :data:`CAR_SPACING_M` apart, its speed searched in each lane, the better lane kept."""
+    fit.solve(trials)
+    H = np.hstack([fit.columns(tr) for tr in trials]) if trials else np.zeros((fit.b.size, 0))
+    r = (fit.b - H @ fit.loads).reshape(fit.n_s, fit.n_t) / fit.weights[:, None]
+    total = r[weigh_rows].sum(axis=0)
+    width = max(1, int(round(0.02 / (fit.time[1] - fit.time[0])))) if fit.n_t > 1 else 1
+    active = np.abs(np.convolve(total, np.ones(width) / width, mode="same")) > 6.0 * sigma / math.sqrt(width)
+    for tr in trials:  # only where no found vehicle is on the span
+        arrival, offsets = fit.offsets(tr)
+        length = fit.tables.length_m
+        active &= ~((fit.time > arrival - 0.1) & (fit.time < arrival + (length + offsets[-1]) / tr["v"] + 0.1))
+    runs = np.flatnonzero(active)
+    if runs.size < max(2, int(0.1 / (fit.time[1] - fit.time[0]))):
+        return None
+    start = float(fit.time[runs[0]])
+    best, best_score = None, math.inf
+    for lane, y in enumerate(lanes_y):
+        trial = {"lane": lane, "y": y, "t": max(0.0, start - 0.1), "s": [CAR_SPACING_M], "v": 20.0, "light": True}
+        trial["v"] = fit.best_speed(trials + [trial], len(trials), speed_range)
+        score = fit.solve(trials + [trial])
+        if score < best_score:
+            best, best_score = trial, score
+    return best
+
+
+def _split(trial: dict, v: float, max_spacing: float) -> list[dict]:
+    """A lane's entries split into vehicles where consecutive ones are more than ``max_spacing`` apart."""
+    peaks = np.asarray(trial["peaks"], dtype=float)
+    cuts = np.flatnonzero(np.diff(peaks) * v > max_spacing) + 1
+    return [dict(trial, peaks=g, v=v) for g in np.split(peaks, cuts)]
+
+
+def axles_from_records(window: StreamRecord, installation: Installation, model=None, track_m: float | None = 1.8,
+                       speed_range: tuple[float, float] = SPEED_RANGE_M_S,
+                       max_axle_spacing_m: float = MAX_AXLE_SPACING_M, contact_patch=None) -> list[AxleKinematics]:
+    """Axles, spacings, speed and lane of the vehicles of one event window, from the records alone.
+
+    The method ("nothing on the road", free of axle detectors; ``docs/method.md``):
+
+    1. the records net of the bridge's own inertia and damping responses, from the accelerometers
+       (:func:`core.wim.lateral.quasi_static`): what is left is the quasi-static response, which
+       the model's influence surfaces describe;
+    2. *entries*: each lane's axle station (a strain gauge near the entry support, under the lane)
+       rises sharply as an axle enters the span; the peaks of its slope (Gaussian derivative over
+       :data:`FEATURE_SMOOTH_S`) above :data:`FEATURE_SIGMA` noise levels and
+       :data:`FEATURE_SHARE` of the window's largest are candidate axles, but for those another
+       lane's station shows :data:`CROSSTALK_RATIO` times larger (a neighbour lane's axle);
+    3. *speed*: each lane's candidates as one trial vehicle whose speed is searched on a grid
+       (steps of :data:`SPEED_STEP_COARSE`, then :data:`SPEED_STEP_FINE`), the other lanes' held,
+       twice round: the speed whose model response (axle loads by least squares) fits all the
+       stations' records best. The speed ties the entry times to the mid-span gauges' response;
+    4. *axles*: candidates whose least-squares load is below :data:`MIN_AXLE_SHARE` of the lane's
+       heaviest are dropped (a dynamic load's wiggle at the entry gauge, which the mid-span gauges
+       do not confirm); the rest split into vehicles where consecutive axles are more than
+       :data:`MAX_AXLE_SPACING_M` apart, each vehicle's speed searched again;
+    5. *refinement*: every vehicle's arrival, speed, spacings and lateral position by nonlinear
+       least squares of all the stations' records, the axle loads eliminated (variable
+       projection); light axles dropped again.
+
+    Parameters
+    ----------
+    window : StreamRecord
+        The event window of the corrected record, starting with the bridge at rest.
+    installation : Installation
+        ``axle_stations`` (one or more per lane), ``weigh_stations``, ``accelerometers``.
+    model : ModalModel, optional
+        The identification model (default: the installation's bridge).
+
+    Returns
+    -------
+    list of AxleKinematics
+        Constant speed (``acceleration_m_s2 = 0``), ``source = "records"``, ``misfit`` the fit's
+        residual (% of the weighted records' norm), by arrival.
+    """
+    if model is None:
+        from ..bridge.cache import modal_model
+
+        model = modal_model(installation.bridge)
+    by_lane = axle_stations_by_lane(installation)
+    names = list(installation.weigh_stations) + [n for n in installation.axle_stations
+                                                 if n not in installation.weigh_stations]
+    stations = [installation.station(n) for n in names]
+    records = np.stack([np.asarray(window.channels[c], dtype=float)
+                        for c in channel_names(window, names, installation.response)], axis=1)
+    accelerations = None
+    if installation.accelerometers:
+        acc = channel_names(window, installation.accelerometers, "acceleration")
+        accelerations = np.stack([np.asarray(window.channels[c], dtype=float) for c in acc], axis=1)
+    dt = window.dt_s
+    qs = quasi_static(records, dt, model, stations, installation.response, accelerations,
+                      [installation.station(n) for n in installation.accelerometers])
+    kw = {} if contact_patch is None else {"contact_patch": contact_patch}
+    tables = response_tables(model, stations, installation.response, **kw)
+    width = float(model.width_m)
+    lanes_y = [lane.y_m for lane in installation.lanes]
+    bands = lane_bands(lanes_y, width)
+    col = {n: i for i, n in enumerate(names)}
+    gain = _slope_gain(dt)
+    slopes = {lane: _slope(qs[:, [col[n] for n in ns]].sum(axis=1), dt) for lane, ns in by_lane.items()}
+    noise = {lane: noise_level(records[:, [col[n] for n in ns]].sum(axis=1)) * gain for lane, ns in by_lane.items()}
+    entries = _entry_peaks(slopes, noise, dt)
+    entry_column = {lane: col[ns[0]] for lane, ns in by_lane.items()}
+    search = _RecordsFit(qs, dt, tables, track_m, entry_column, step=SEARCH_STEP)
+    trials = [{"lane": lane, "y": lanes_y[lane], "peaks": peaks * dt, "v": float(np.sqrt(np.prod(speed_range)))}
+              for lane, peaks in sorted(entries.items()) if peaks.size]
+    for _ in range(2):
+        _search_speeds(search, trials, speed_range, 2 if len(trials) > 1 else 1)
+        trials, _ = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE)
+    trials = [part for tr in trials for part in _split(tr, tr["v"], max_axle_spacing_m) if len(part["peaks"]) > 1]
+    if len(trials) > 1:
+        _search_speeds(search, trials, speed_range, 1)
+    fit = _RecordsFit(qs, dt, tables, track_m, entry_column, step=REFINE_STEP)
+    trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width)
+    weigh_rows = [col[n] for n in installation.weigh_stations]
+    sigma = noise_level(records[:, weigh_rows].sum(axis=1))
+    light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range, window.t0_s)
+    if light is not None:
+        trials = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width)
+    misfit = 100.0 * fit.solve(trials) / max(float(np.linalg.norm(fit.b)), 1e-300)
+    out = [AxleKinematics(lane=installation.lane_of(tr["y"]) if width > 0 else tr["lane"],
+                          t_ref_s=window.t0_s + tr["t"], x_ref_m=0.0, speed_m_s=tr["v"], acceleration_m_s2=0.0,
+                          offsets_m=np.concatenate([[0.0], np.cumsum(tr["s"])]), source="records", misfit=misfit)
+           for tr in trials]
+    return sorted(out, key=lambda k: k.arrival_s)
