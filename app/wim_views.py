@@ -1,10 +1,11 @@
 """What the dashboard's traffic panel draws of a weighing, beyond ``vehicles.json``: computed on the
 ``wim`` job's worker and kept with the job, so that a long record stays responsive.
 
-* ``timeline.json`` (:func:`timeline`): the record's response channels (strain, or deflection) as a
-  min/max envelope per time bucket, at most :data:`MAX_BUCKETS` buckets whatever the record's length
-  (two points each per channel), each channel less its offset (the median of its bucket means: the
-  bridge is at rest most of the time), and the cars counted (when each was at x = 0, its lane);
+* ``timeline.json`` (:func:`timeline`): the record's response channels (strain, or deflection: every
+  station's but the accelerometers') as a min/max envelope per time bucket, at most
+  :data:`MAX_BUCKETS` buckets whatever the record's length (two points each per channel), each
+  channel less its offset (the median of its bucket means: the bridge is at rest most of the time),
+  and the cars counted (when each was at x = 0, its lane);
 * ``forces.npz`` (:func:`forces_npz`): each weighed truck's identified time-varying force per axle
   over its event window, decimated to at most :data:`MAX_FORCE_POINTS` samples (float32), read one
   vehicle at a time by :func:`vehicle_forces` (``GET /api/wim/{id}/vehicles/{index}/forces``).
@@ -61,11 +62,10 @@ class _Envelope:
 def timeline(path, installation, expected_s: float | None = None, cars: list | None = None) -> dict:
     """The timeline of a record file (module docstring); ``expected_s`` (its length, if known) only
     sets the first bucket width."""
-    from core import iter_windows
+    from core import installation_channels, iter_windows
 
     response = installation.response
-    names = list(dict.fromkeys([*installation.weigh_stations, *installation.axle_stations]))
-    channels = [f"{n}.{response}" for n in names]
+    channels = [c for c in installation_channels(installation) if c.endswith(f".{response}")]
     env = t0 = dt = None
     first = 0
     for window in iter_windows(path, READ_S, 0.0, installation):
