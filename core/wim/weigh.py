@@ -139,9 +139,13 @@ def _bartlett_sum(u: np.ndarray) -> np.ndarray:
     return out
 
 
-#: Largest eigenvalue modulus allowed to the pre-whitening VAR(1) filter (a near-unit root would
-#: make the recolouring explode on a short record).
-MAX_PREWHITEN_ROOT = 0.97
+#: Largest eigenvalue modulus allowed to the pre-whitening VAR(1) filter: the recolouring multiplies
+#: the innovations' variance by up to ``1/(1 − root)²``, and on an event's few hundred samples of
+#: vibration a fitted root near 1 makes that explode. 0.9 was chosen on simulated traffic streams of
+#: seeds 101 (300 s) and 102 (400 s) of the default installation (not the seeds reported in
+#: docs/accuracy.md): gross-weight intervals then covered 100 % and 94 % of 23 and 33 trucks, against
+#: 70 % and 79 % with no pre-whitening and 100 % with intervals three times wider at 0.97.
+MAX_PREWHITEN_ROOT = 0.9
 
 
 def long_run_sum(g: np.ndarray) -> np.ndarray:
