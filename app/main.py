@@ -26,7 +26,9 @@ from .service import JobService, ServiceUnavailable
 from .settings import Settings
 
 log = logging.getLogger(__name__)
-STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+_HERE = Path(__file__).resolve().parent
+#: The dashboard: shipped inside the package by a wheel (app/static), beside the package in a checkout.
+STATIC_DIR = _HERE / "static" if (_HERE / "static").is_dir() else _HERE.parent / "static"
 #: Most errors listed in one 422, and the longest excerpt of an offending value quoted in it.
 MAX_ERRORS, MAX_EXCERPT = 20, 80
 
