@@ -117,6 +117,20 @@ export const api = {
   /** The calibrated model files on the server, newest first: name, times, what each holds (or why it is unusable). */
   calibratedModels: () => request("GET", "/api/models"),
   deleteCalibratedModel: (name) => request("DELETE", `/api/models/${encodeURIComponent(name)}`),
+  /** A simulated traffic stream: {case (an installation), duration, seed}. */
+  submitStream: (body) => request("POST", "/api/streams", body),
+  /** Weigh a stream job's record: {case, stream (its id), options}. */
+  submitWim: (body) => request("POST", "/api/wim", body),
+  /** Weigh a record file of your own (CSV or HDF5) through an installation. */
+  weighRecord: (caseFile, file, options) => {
+    const body = new FormData();
+    body.append("case", JSON.stringify(caseFile));
+    body.append("measurements", file);
+    body.append("options", JSON.stringify(options || {}));
+    return request("POST", "/api/wim/records", body);
+  },
+  wimTimeline: (id) => request("GET", `/api/wim/${encodeURIComponent(id)}/timeline`),
+  wimForces: (id, index) => request("GET", `/api/wim/${encodeURIComponent(id)}/vehicles/${Number(index)}/forces`),
 };
 
 export const resultUrl = (id, format) =>

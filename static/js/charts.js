@@ -20,7 +20,7 @@ function theme() {
           muted: v("--muted", "#6b7280"), trueLine: v("--plot-true", COLORS.true)};
 }
 
-const baseLayout = (extra) => {
+export const baseLayout = (extra) => {
   const t = theme();
   const layout = {
     font: {family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", size: 12, color: t.ink},
@@ -53,7 +53,7 @@ export function setChartCursor(div, x) {
   return plotly().relayout(div, {shapes});
 }
 
-function react(div, traces, layout) {
+export function react(div, traces, layout) {
   div._baseShapes = layout.shapes || [];
   return plotly().react(div, traces, layout, CONFIG);
 }
@@ -285,7 +285,7 @@ export function drawInfluence(div, grid, {type = "heatmap", paths = []} = {}) {
   }));
 }
 
-const PALETTE = ["#1d3f7a", "#e0660f", "#16803c", "#9333ea", "#b91c1c", "#0e7490", "#a16207", "#4b5563"];
+export const PALETTE = ["#1d3f7a", "#e0660f", "#16803c", "#9333ea", "#b91c1c", "#0e7490", "#a16207", "#4b5563"];
 
 /**
  * A sweep: an error (%) per axle against the swept value. Each series is one axle (and, for a grid of

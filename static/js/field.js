@@ -3,7 +3,7 @@
 // study over simulated traffic (both methods' table, the time-varying error, an error histogram).
 import {api} from "./api.js";
 import {drawHistogram, purge} from "./charts.js";
-import {RunStatus} from "./jobs.js";
+import {RunStatus, runJob} from "./jobs.js";
 import {fmt, h} from "./util.js";
 
 /** COST 323 criteria in the order of docs/accuracy.md, with the words the table shows. */
@@ -101,23 +101,8 @@ export class FieldPanel {
     return c;
   }
 
-  async submit(button, status, submit, what) {
-    button.disabled = true;
-    status.showError(null);
-    let job;
-    try {
-      job = await submit();
-    } catch (err) {
-      status.root.hidden = false;
-      status.showError(`Could not start the ${what}: ${err.message}`);
-      button.disabled = false;
-      return null;
-    }
-    this.onSubmitted?.();
-    const done = await status.watch(job);
-    button.disabled = false;
-    this.onSubmitted?.();
-    return done?.status === "successful" ? done : null;
+  submit(button, status, submit, what) {
+    return runJob(button, status, submit, what, this.onSubmitted);
   }
 
   async runStudy() {

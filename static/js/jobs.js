@@ -76,8 +76,32 @@ export class RunStatus {
   }
 }
 
+/**
+ * Submit a job from a panel's button and watch it on `status` (a RunStatus): the button is off meanwhile, a
+ * refusal is shown, `onSubmitted` is called when the job is stored and when it ends. The finished job if it
+ * was successful, else null.
+ */
+export async function runJob(button, status, submit, what, onSubmitted) {
+  button.disabled = true;
+  status.showError(null);
+  let job;
+  try {
+    job = await submit();
+  } catch (err) {
+    status.root.hidden = false;
+    status.showError(`Could not start the ${what}: ${err.message}`);
+    button.disabled = false;
+    return null;
+  }
+  onSubmitted?.();
+  const done = await status.watch(job);
+  button.disabled = false;
+  onSubmitted?.();
+  return done?.status === "successful" ? done : null;
+}
+
 /** Job kinds the page has a view for (the others open as their JSON result). */
-const VIEWED = ["simulate", "identify", "sweep", "table2", "calibrate", "study"];
+const VIEWED = ["simulate", "identify", "sweep", "table2", "calibrate", "study", "stream", "wim"];
 
 /** A one-line description of what a job ran: its vehicles, method, inertia, noise, response and error. */
 export function describeJob(job, params) {
@@ -86,6 +110,8 @@ export function describeJob(job, params) {
     return [`study · ${params?.trucks ?? "?"} trucks, seed ${params?.seed ?? "?"}`,
             params?.case ? "the form's case" : "the default setting"].join(" · ");
   }
+  if (job.kind === "stream") return `stream · ${params?.duration ?? "?"} s, seed ${params?.seed ?? "?"}`;
+  if (job.kind === "wim") return `wim · ${params?.stream ? `stream ${params.stream.slice(0, 8)}` : "an uploaded record"}`;
   const c = job.kind === "sweep" ? params?.base : params;
   if (!c) return job.kind;
   const vehicles = (c.vehicles || []).map((v) => `${v.kind} ${v.speed} m/s`).join(" + ");
@@ -192,6 +218,7 @@ export class JobsPanel {
                            : job.kind === "table2" ? "Show the reproduced Table 2"
                              : job.kind === "calibrate" ? "Show the factors found (the case stays in the form)"
                              : job.kind === "study" ? "Show the study's COST 323 table and histogram"
+                             : job.kind === "stream" || job.kind === "wim" ? "Show it in the traffic panel"
                              : "Show the results and load the case into the form",
                          onclick: () => this.onOpen(job)}, "Open")
           // A kind with no view here: its result document itself.

@@ -12,6 +12,7 @@ import {PaperPanel} from "./paper.js";
 import {ResultsView} from "./results.js";
 import {CaseSchema} from "./schema.js";
 import {SweepPanel} from "./sweep.js";
+import {TrafficPanel} from "./traffic.js";
 import {h} from "./util.js";
 
 const $ = (testid) => document.querySelector(`[data-testid="${testid}"]`);
@@ -117,6 +118,7 @@ const field = new FieldPanel($("field-panel"), {
     models.refresh();  // the file just saved joins the list
   },
 });
+const traffic = new TrafficPanel($("traffic-panel"), {onSubmitted: () => jobs.refresh()});
 const models = new SavedModels($("models-block"), {
   onUse: (name) => useCalibratedModel(name),
   onList: (files) => form.setModelFiles(files),
@@ -212,6 +214,11 @@ async function reopen(job) {
   if (job.kind === "calibrate" || job.kind === "study") {
     await (job.kind === "calibrate" ? field.openCalibration(job) : field.openStudy(job));
     scrollTo("field-panel");
+    return;
+  }
+  if (job.kind === "stream" || job.kind === "wim") {  // the traffic panel; the form keeps its case
+    await traffic.open(job);
+    scrollTo("traffic-panel");
     return;
   }
   let params = null;
@@ -388,6 +395,7 @@ async function init() {
   }
   await refreshModes();
   await models.refresh();
+  await traffic.init();
   try {
     presets = await api.presets();
     presetSelect.append(...presets.map((p) => h("option", {value: p.name}, `${p.name}: ${p.description}`)));
