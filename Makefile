@@ -10,7 +10,7 @@ export MKL_NUM_THREADS ?= 1
 
 .PHONY: install run test bench clean system-deps
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
@@ -22,13 +22,16 @@ install: $(STAMP)
 run: $(STAMP)
 	$(BIN)/axleload serve
 
-# Tests use a real PostgreSQL server (job store) and a real Chromium (front end): Debian packages,
-# installed once (as root) when missing.
+# Tests use a real PostgreSQL server (job store), a real Chromium (front end) and podman with
+# debootstrap and runc (the Docker image, built on a base made from Debian packages): Debian
+# packages, installed once (as root) when missing.
+SYSTEM_PACKAGES := postgresql chromium podman debootstrap runc
 system-deps:
-	@{ ls /usr/lib/postgresql/*/bin/initdb && command -v chromium; } >/dev/null 2>&1 || { \
+	@{ ls /usr/lib/postgresql/*/bin/initdb && command -v chromium && command -v podman \
+	   && command -v debootstrap && command -v runc; } >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ]; then \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq postgresql chromium >/dev/null; \
-	  else echo "missing Debian packages postgresql and/or chromium: install them (as root)" >&2; exit 1; fi; }
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(SYSTEM_PACKAGES) >/dev/null; \
+	  else echo "missing some of the Debian packages $(SYSTEM_PACKAGES): install them (as root)" >&2; exit 1; fi; }
 
 test: $(STAMP) system-deps
 	$(BIN)/python -m pytest -q
