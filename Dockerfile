@@ -48,8 +48,7 @@ COPY --from=wheel /dist/ /tmp/dist/
 # its workers run, and of nothing else.
 RUN pip install --no-deps --no-compile /tmp/dist/*.whl && rm -rf /tmp/dist \
     && mkdir -p "$NUMBA_CACHE_DIR" /data \
-    && PYTHONDONTWRITEBYTECODE= python -c "import app.cli, app.main, core; w = getattr(core, 'warm_up', None); \
-(w or __import__('core._kernels', fromlist=['warm_up']).warm_up)()" \
+    && PYTHONDONTWRITEBYTECODE= python -c "import app.cli, app.main, core; core.warm_up()" \
     && chown -R axleload:axleload /data "$NUMBA_CACHE_DIR"
 
 USER axleload
