@@ -156,8 +156,10 @@ def section(res: dict) -> list[str]:
         f"`axleload run examples/paper_baseline.json -o r.json` as a whole process, modes cached, after"
         f" `core.warm_up()`; medians of {res['repeats']} runs of each tree, interleaved, written by"
         f" `benchmarks/startup.py` ({res['date']}; load average {res['machine']['load_average'][0]:.1f} →"
-        f" {res['machine']['load_average'][1]:.1f} on {res['machine']['cpus']} CPUs). The 'before' column"
-        f" runs revision `{rev}` from a temporary git worktree with the same interpreter.",
+        f" {res['machine']['load_average'][1]:.1f} on {res['machine']['cpus']} CPUs: on a shared machine the"
+        f" wall time includes waiting for a core, the CPU time does not). 'Before' is revision `{rev}`, run"
+        f" from a temporary git worktree with the same interpreter; 'now' the working tree at"
+        f" `{res['now_commit'][:7]}`{' with uncommitted changes' if res['now_has_uncommitted_changes'] else ''}.",
         "",
         f"| What | Target | Before (`{rev}`) | Now | Now / before |",
         "|---|---|---|---|---|",
@@ -204,9 +206,13 @@ def main() -> int:
     p.add_argument("--before", default=DEFAULT_BEFORE, help=f"git revision to compare with (default {DEFAULT_BEFORE})")
     p.add_argument("--repeats", type=int, default=9, help="timed runs of each tree (default 9; at least 7)")
     p.add_argument("--no-doc", action="store_true", help="write the JSON only, not docs/benchmarks.md")
+    p.add_argument("--doc-only", action="store_true", help="rewrite the section from the JSON, measure nothing")
     args = p.parse_args()
     if args.repeats < 7:
         p.error("--repeats must be at least 7")
+    if args.doc_only:
+        write_doc(section(json.loads(RESULTS.read_text(encoding="utf-8"))))
+        return 0
     res = measure(args.before, args.repeats)
     RESULTS.write_text(json.dumps(res, indent=2) + "\n", encoding="utf-8")
     if not args.no_doc:
