@@ -147,6 +147,17 @@ def missing_toolchain() -> str | None:
     return None
 
 
+def _paths(jit_source: Path) -> tuple[Path, Path]:
+    """The JSON and the extension module of the current build of a ``_jit.py``."""
+    base = Path(jit_source).parent / BUILD_DIR / f"_aot_{build_key(jit_source)}"
+    return base.with_suffix(".json"), Path(str(base) + EXTENSION_SUFFIX)
+
+
+def is_current(jit: ModuleType) -> bool:
+    """True when the build of a package's ``_jit`` from its current source exists."""
+    return all(path.exists() for path in _paths(Path(jit.__file__)))
+
+
 def build(jit: ModuleType, force: bool = False) -> Path | None:
     """Build the ahead-of-time module of a package's ``_jit`` (the ``AHEAD_OF_TIME`` signatures of
     its functions) into the package's ``__pycache__``, and remove the package's older builds.
@@ -161,16 +172,12 @@ def build(jit: ModuleType, force: bool = False) -> Path | None:
 
     from numba.core import sigutils
 
-    CC = _pycc().CC
-
-    source = Path(jit.__file__)
-    key = build_key(source)
-    name = f"_aot_{key}"
-    out_dir = source.parent / BUILD_DIR
-    manifest = out_dir / f"{name}.json"
-    library = out_dir / f"{name}{EXTENSION_SUFFIX}"
-    if not force and manifest.exists() and library.exists():
+    if not force and is_current(jit):
         return None
+    CC = _pycc().CC
+    source = Path(jit.__file__)
+    manifest, library = _paths(source)
+    name, out_dir = manifest.stem, manifest.parent  # _aot_<key>, the package's __pycache__
     out_dir.mkdir(exist_ok=True)
     functions: dict[str, list] = {}
     with tempfile.TemporaryDirectory(prefix="aot-", dir=out_dir) as tmp:
@@ -186,7 +193,7 @@ def build(jit: ModuleType, force: bool = False) -> Path | None:
                 cc.export(symbol, signature)(dispatcher.py_func)
         cc.compile()
         os.replace(Path(tmp) / cc.output_file, library)
-        text = json.dumps({"source": source.name, "key": key, "functions": functions}, indent=1)
+        text = json.dumps({"source": source.name, "build": name, "functions": functions}, indent=1)
         (Path(tmp) / "manifest").write_text(text, encoding="utf-8")
         os.replace(Path(tmp) / "manifest", manifest)
     for old in out_dir.glob("_aot_*"):  # the package's builds of earlier sources
@@ -199,13 +206,12 @@ def load(package: str, directory: Path) -> dict[str, list[tuple[Callable, tuple]
     """The current build of the package whose ``_jit.py`` is in ``directory``: for each function it
     exports, its compiled function and argument types (as :func:`typeof` gives them) per signature;
     {} when there is no current build."""
-    key = build_key(directory / "_jit.py")
-    base = directory / BUILD_DIR / f"_aot_{key}"
+    manifest_path, library = _paths(directory / "_jit.py")
     try:
-        manifest = json.loads(base.with_suffix(".json").read_text(encoding="utf-8"))
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return {}
-    spec = importlib.util.spec_from_file_location(f"{package}._aot_{key}", str(base) + EXTENSION_SUFFIX)
+    spec = importlib.util.spec_from_file_location(f"{package}.{library.name.partition('.')[0]}", library)
     if spec is None:
         return {}
     module = importlib.util.module_from_spec(spec)

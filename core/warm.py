@@ -33,12 +33,15 @@ def warm_up(ahead_of_time: bool = True) -> None:
         module.warm_up()
     if not ahead_of_time:
         return
+    stale = [module for module in modules if not _compiled.is_current(module)]
+    if not stale:
+        return
     failed = []
     missing = _compiled.missing_toolchain()
     if missing:
         failed.append(missing)
     else:
-        for module in modules:
+        for module in stale:
             try:
                 _compiled.build(module)
             except Exception as exc:  # noqa: BLE001 - any failure only means the JIT path

@@ -255,3 +255,21 @@ def test_array_types_as_numba_gives_them():
     for value in (a, np.asfortranarray(a), a[:, ::2], a[:, :1], readonly, np.zeros(5, np.int64), np.zeros((2, 2), bool)):
         numba_type = typeof(value)
         assert _compiled.typeof(value) == _compiled._as_key(_compiled._type_record(numba_type)), numba_type
+
+
+@pytest.mark.parametrize("missing", ["no working C and C++ compiler", None], ids=["no compiler", "builds fail"])
+def test_warm_up_without_builds_warns_once(monkeypatch, caplog, missing):
+    """No compiler, or every build failing: one warning, and the kernels stay on numba's cache."""
+    from core import warm
+
+    def failing_build(module, force=False):
+        raise RuntimeError("compiler error")
+
+    monkeypatch.setattr(_compiled, "is_current", lambda module: False)
+    monkeypatch.setattr(_compiled, "missing_toolchain", lambda: missing)
+    monkeypatch.setattr(_compiled, "build", failing_build)
+    with caplog.at_level("WARNING", logger="core.warm"):
+        warm.warm_up()
+    warnings = [r for r in caplog.records if r.name == "core.warm"]
+    assert len(warnings) == 1 and warnings[0].levelname == "WARNING"
+    assert (missing or "compiler error") in warnings[0].getMessage()
