@@ -309,7 +309,17 @@ def write_table(res: dict) -> None:
         *[f"| {r['axles']} | {r['time_s'] * 1e3:.2f} |" for r in g["axles"]["rows"]],
         "",
     ]
-    (ROOT / "docs" / "benchmarks.md").write_text("\n".join(lines))
+    doc = ROOT / "docs" / "benchmarks.md"
+    doc.write_text("\n".join(lines) + kept_sections(doc.read_text() if doc.exists() else ""))
+
+
+def kept_sections(text: str) -> str:
+    """The sections other benchmark scripts write into docs/benchmarks.md (between ``<!-- NAME: … -->``
+    and ``<!-- /NAME -->``), kept when this script rewrites the rest."""
+    import re
+
+    blocks = re.findall(r"\n?(<!-- (\w+): .*?<!-- /\2 -->\n?)", text, flags=re.S)
+    return "".join("\n" + block for block, _ in blocks)
 
 
 def update_targets(keys: list[str]) -> int:
