@@ -40,6 +40,8 @@ from .record import StreamRecord
 
 #: Detection threshold, in noise levels of the smoothed activity signal.
 THRESHOLD_SIGMA = 6.0
+#: The noise level the threshold assumes is at least this share of the activity signal's peak.
+NOISE_FLOOR_SHARE = 1e-3
 #: Averaging of the activity signal (s).
 SMOOTH_S = 0.02
 #: Quiet gaps shorter than this inside activity are active (the zero crossings of a vibration) (s).
@@ -90,8 +92,11 @@ def activity_signal(record: StreamRecord, channels: Sequence[str], baseline: Map
 
 def active_mask(signal: np.ndarray, sigma: float, dt_s: float, threshold_sigma: float = THRESHOLD_SIGMA,
                 hold_s: float = HOLD_S) -> np.ndarray:
-    """Samples where ``|signal| > threshold_sigma·sigma``, with quiet gaps shorter than ``hold_s`` closed."""
-    mask = np.abs(signal) > threshold_sigma * max(sigma, np.finfo(float).tiny)
+    """Samples where ``|signal| > threshold_sigma·σ``, with quiet gaps shorter than ``hold_s`` closed;
+    σ is ``sigma`` but at least :data:`NOISE_FLOOR_SHARE` of the signal's peak (a record without
+    noise would otherwise never be at rest: free vibration decays, it does not stop)."""
+    peak = float(np.max(np.abs(signal), initial=0.0))
+    mask = np.abs(signal) > threshold_sigma * max(sigma, NOISE_FLOOR_SHARE * peak, np.finfo(float).tiny)
     return close_gaps(mask, int(round(hold_s / dt_s)))
 
 

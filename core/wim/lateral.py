@@ -12,7 +12,10 @@ are fitted by the model's quasi-static response
 wheels' track; ``W_ka`` the static load of axle ``a`` of vehicle ``k``), by least squares over the
 lateral positions ``y_k`` with the axle loads as free linear unknowns (variable projection: for a
 trial ``y`` the loads are the linear least-squares solution, and the misfit left is minimised over
-``y``). The loads are a by-product (the static-weight estimate that tells cars from trucks), not
+``y``). Each axle's load may change linearly while it crosses (:data:`LOAD_KNOT_S`): with
+constant loads, two trucks side by side that bounce differently put one of them 0.22 m off on
+the default slab (average road); with the trend, 0.03 m, and alone as well as before (0.024 m RMS
+over 40 trucks). The loads are a by-product (the static-weight estimate that tells cars from trucks), not
 the weighing: that is the identification's job.
 
 Both sides are smoothed by a moving average over one period of the model's first mode, applied
@@ -41,6 +44,9 @@ from scipy.optimize import minimize_scalar
 from ..responses.influence import influence_matrix, influence_surface
 from ..vehicles.contact import DEFAULT_PATCH
 
+#: Knots of each axle's load history in the fit (s): piecewise linear between them while it is on
+#: the span, which for a crossing of a second or less is a linear trend (None: constant loads).
+LOAD_KNOT_S = 1.0
 #: Grid step (m) of the coarse search over y, and the tolerance (m) of its refinement.
 Y_GRID_M, Y_TOL_M = 0.2, 0.005
 
@@ -240,15 +246,33 @@ class LateralFit:
 
 
 class _StaticFit:
-    """Variable projection over the vehicles' y: smoothed records against smoothed columns."""
+    """Variable projection over the vehicles' y: smoothed records against smoothed columns.
 
-    def __init__(self, records, tables, positions, track_m, width):
+    With ``knot`` (samples) each axle's load is piecewise linear in time between knots that far
+    apart while it is on the span, otherwise constant."""
+
+    def __init__(self, records, tables, positions, track_m, width, knot: int | None = None):
         self.tables, self.track, self.width = tables, track_m, max(1, int(width))
         self.positions = [np.asarray(p, dtype=float) for p in positions]
         self.located = [tables.locate(p) for p in self.positions]
         self.step = max(1, self.width // 4)
         self.b = self.smooth(records).ravel()
         self.cache: dict[tuple[int, float], np.ndarray] = {}
+        self.bases = [[self._basis(on[:, a], knot) for a in range(on.shape[1])] for on, _, _ in self.located]
+
+    @staticmethod
+    def _basis(on: np.ndarray, knot: int | None) -> np.ndarray:
+        """(n_t, n_knots) hat functions over the samples where the axle is on the span (one column
+        of ones when the load is constant)."""
+        n_t = on.size
+        if not knot:
+            return np.ones((n_t, 1))
+        rows = np.flatnonzero(on)
+        if rows.size == 0:
+            return np.ones((n_t, 1))
+        centres = np.arange(rows[0], rows[-1] + knot, knot, dtype=float)
+        t = np.arange(n_t, dtype=float)
+        return np.maximum(0.0, 1.0 - np.abs(t[:, None] - centres[None, :]) / knot)
 
     def smooth(self, samples: np.ndarray) -> np.ndarray:
         return period_average(samples, self.width)[::self.step]
@@ -257,9 +281,12 @@ class _StaticFit:
         key = (k, round(float(y), 9))
         if key not in self.cache:
             cols = self.tables.columns(self.positions[k], float(y), self.track, self.located[k])  # (n_s, n_t, n_a)
-            n_s, n_t, n_a = cols.shape
-            smooth = self.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_a))
-            self.cache[key] = smooth.reshape(-1, n_s, n_a).reshape(-1, n_a)
+            n_s, n_t, _ = cols.shape
+            parts = [cols[:, :, a, None] * basis[None, :, :] for a, basis in enumerate(self.bases[k])]
+            cols = np.concatenate(parts, axis=2)
+            n_c = cols.shape[2]
+            smooth = self.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_c))
+            self.cache[key] = smooth.reshape(-1, n_s, n_c).reshape(-1, n_c)
         return self.cache[key]
 
     def solve(self, ys) -> tuple[np.ndarray, float]:
@@ -267,6 +294,19 @@ class _StaticFit:
         loads, *_ = np.linalg.lstsq(A, self.b, rcond=None)
         r = A @ loads - self.b
         return loads, float(r @ r)
+
+    def axle_loads(self, coefficients: np.ndarray) -> list[np.ndarray]:
+        """Each vehicle's axle loads: the mean of each axle's load history while it is on the span."""
+        out, i = [], 0
+        for (on, _, _), bases in zip(self.located, self.bases):
+            loads = []
+            for a, basis in enumerate(bases):
+                c = coefficients[i:i + basis.shape[1]]
+                i += basis.shape[1]
+                w = basis @ c
+                loads.append(float(np.mean(w[on[:, a]])) if on[:, a].any() else float(np.mean(w)))
+            out.append(np.array(loads))
+        return out
 
 
 def fit_lateral(records: np.ndarray, dt_s: float, tables: ResponseTables, positions: Sequence[np.ndarray],
@@ -297,7 +337,8 @@ def fit_lateral(records: np.ndarray, dt_s: float, tables: ResponseTables, positi
     """
     n_v = len(positions)
     width = round(1.0 / (first_frequency_hz * dt_s)) if first_frequency_hz else 1
-    fit = _StaticFit(records, tables, positions, track_m, width)
+    fit = _StaticFit(records, tables, positions, track_m, width,
+                     None if not LOAD_KNOT_S else max(1, int(round(LOAD_KNOT_S / dt_s))))
     half = 0.5 * (track_m or 0.0)
     deck = tables.width_m
     ys = [float(y) for y in y_start]
@@ -321,10 +362,9 @@ def fit_lateral(records: np.ndarray, dt_s: float, tables: ResponseTables, positi
                 a, b = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
                 res = minimize_scalar(rss, bounds=(a, b), method="bounded", options={"xatol": Y_TOL_M})
                 ys[k] = float(res.x) if res.fun <= scores[j] else float(grid[j])
-    loads, r2 = fit.solve(ys) if n_v else (np.zeros(0), float(fit.b @ fit.b))
-    split = np.cumsum([p.shape[1] for p in fit.positions])[:-1]
+    coefficients, r2 = fit.solve(ys) if n_v else (np.zeros(0), float(fit.b @ fit.b))
     denom = float(fit.b @ fit.b)
-    return LateralFit(lateral_position_m=np.array(ys), axle_loads_n=tuple(np.split(loads, split)),
+    return LateralFit(lateral_position_m=np.array(ys), axle_loads_n=tuple(fit.axle_loads(coefficients)),
                       residual_percent=100.0 * math.sqrt(r2 / denom) if denom > 0 else 0.0)
 
 

@@ -25,22 +25,26 @@ from .record import StreamRecord
 FEATURE_SMOOTH_S = 0.012
 #: An entry peak must exceed this many noise levels of the feature, and this share of the window's
 #: largest entry peak.
-FEATURE_SIGMA, FEATURE_SHARE = 4.0, 0.1
+FEATURE_SIGMA, FEATURE_SHARE = 3.0, 0.1
 #: A peak is another lane's axle seen across the deck where that lane's axle station shows a peak
 #: this many times larger within this time (s).
-CROSSTALK_RATIO, CROSSTALK_WINDOW_S = 3.0, 0.03
+CROSSTALK_RATIO, CROSSTALK_WINDOW_S = 4.0, 0.05
 #: Fitted axles lighter than this share of their vehicle's heaviest axle, or than this load (N), are dropped.
 MIN_AXLE_SHARE, MIN_AXLE_LOAD_N = 0.25, 1000.0
-#: Axles closer than this (m) are one.
-MIN_AXLE_SPACING_M = 0.6
+#: Axles closer than this (m) are one (the larger entry kept).
+MIN_AXLE_SPACING_M = 1.0
 #: Every how many samples the speed search and the refinement read the records.
 SEARCH_STEP, REFINE_STEP = 4, 2
 #: Speed grids of the search: coarse relative step, then a fine one around the best (± one coarse step).
 SPEED_STEP_COARSE, SPEED_STEP_FINE = 0.05, 0.01
 #: Where activity shows no axle: a light vehicle of two axles this far apart (m).
 CAR_SPACING_M = 2.6
-#: A vehicle found from its entries whose load is below this share of the window's heaviest is dropped.
-MIN_VEHICLE_SHARE = 0.05
+#: A vehicle found from its entries whose load is below this share of the window's heaviest, or
+#: this many times below one on the span at the same time, is dropped.
+MIN_VEHICLE_SHARE, MASK_RATIO = 0.05, 6.0
+#: A light vehicle is looked for where the residual exceeds this share of the records' peak, and
+#: kept if it weighs this much (N) at least, with a speed inside the range.
+LIGHT_ACTIVITY_SHARE, MIN_LIGHT_GROSS_N = 0.03, 5000.0
 
 
 def axle_stations_by_lane(installation: Installation) -> dict[int, list[str]]:
@@ -246,7 +250,8 @@ def _keep_heavy(trials: list[dict], loads: list[np.ndarray], share: float) -> tu
         if not ok.any():
             continue
         if "peaks" in tr:
-            out.append(dict(tr, peaks=np.asarray(tr["peaks"])[ok]))
+            out.append(dict(tr, peaks=np.asarray(tr["peaks"])[ok],
+                            heights=np.asarray(tr.get("heights", np.ones(ok.size)))[ok]))
         else:
             offsets = np.concatenate([[0.0], np.cumsum(tr["s"])])[ok]
             out.append(dict(tr, t=tr["t"] + offsets[0] / tr["v"], s=[float(x) for x in np.diff(offsets)]))
@@ -261,34 +266,58 @@ def _search_speeds(search: _RecordsFit, trials: list[dict], speed_range, sweeps:
 
 
 def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: float, bands, width: float) -> list[dict]:
-    """Refined trials, light axles dropped (and the fit repeated) until none is; a vehicle keeps two
-    axles at least, and one lighter than :data:`MIN_VEHICLE_SHARE` of the heaviest goes."""
+    """Refined trials, implausible parts dropped (and the fit repeated) until none is: axles fitted
+    lighter than :data:`MIN_AXLE_SHARE` of their vehicle's heaviest; vehicles left with one axle,
+    lighter than :data:`MIN_VEHICLE_SHARE` of the window's heaviest or :data:`MASK_RATIO` times
+    lighter than one on the span at the same time (but a light vehicle put in for unexplained
+    activity), or whose speed went to a bound of the range (what fits there is the vibration or a
+    heavier vehicle's echo at the other entry gauge, not a vehicle)."""
+    lo, hi = speed_range
     for _ in range(4):
         trials = fit.refine(trials, speed_range, max_spacing, bands, width)
-        loads = fit.axle_loads(trials)
-        kept, changed = _keep_heavy(trials, loads, MIN_AXLE_SHARE)
-        gross = {id(tr): float(np.sum(w)) for tr, w in zip(trials, loads)}
-        top = max(gross.values(), default=0.0)
-        light = [tr for tr in kept if len(tr["s"]) < 1 or
-                 (gross.get(id(tr), top) < MIN_VEHICLE_SHARE * top and not tr.get("light"))]
-        kept = [tr for tr in kept if not any(tr is x for x in light)]
-        if not changed and not light:
-            return kept
-        trials = kept
+        kept, changed = _keep_heavy(trials, fit.axle_loads(trials), MIN_AXLE_SHARE)
+        gross = [float(np.sum(w)) for w in fit.axle_loads(kept)] if kept else []
+        top = max(gross, default=0.0)
+        spans = [_span(fit, tr) for tr in kept]
+
+        def masked(i: int) -> bool:  # a much heavier vehicle on the span meanwhile: its echo
+            return any(j != i and gross[j] >= MASK_RATIO * gross[i] and spans[j][0] < spans[i][1]
+                       and spans[i][0] < spans[j][1] for j in range(len(kept)))
+
+        plausible = [tr for i, (tr, g) in enumerate(zip(kept, gross))
+                     if len(tr["s"]) >= 1 and lo * 1.02 < tr["v"] < hi / 1.02
+                     and (tr.get("light") or (g >= MIN_VEHICLE_SHARE * top and not masked(i)))]
+        if not changed and len(plausible) == len(kept):
+            return plausible
+        trials = plausible
+        if not trials:
+            return trials
     return trials
 
 
+def _span(fit: _RecordsFit, trial: dict) -> tuple[float, float]:
+    """When a trial vehicle is on the span: front axle's arrival at x = 0 to rear axle's exit at x = L (s)."""
+    arrival, offsets = fit.offsets(trial)
+    return arrival, arrival + (fit.tables.length_m + offsets[-1]) / trial["v"]
+
+
 def _light_vehicle(fit: _RecordsFit, trials: list[dict], weigh_rows: list[int], sigma: float, lanes_y,
-                   speed_range, t0_s: float) -> dict | None:
+                   speed_range) -> dict | None:
     """A light vehicle where the weigh stations show activity the found vehicles leave unexplained,
     at a time none of them is on the span (its axles too light for the entry gauges): two axles
-    :data:`CAR_SPACING_M` apart, its speed searched in each lane, the better lane kept."""
+    :data:`CAR_SPACING_M` apart, its speed searched in each lane, the better lane kept.
+
+    Unexplained activity: the residual of the weigh stations' sum, averaged over 20 ms, above 6
+    noise levels and above :data:`LIGHT_ACTIVITY_SHARE` of the records' peak (so that what the
+    model leaves of a heavy vehicle's passage and vibration is not taken for a car)."""
     fit.solve(trials)
     H = np.hstack([fit.columns(tr) for tr in trials]) if trials else np.zeros((fit.b.size, 0))
     r = (fit.b - H @ fit.loads).reshape(fit.n_s, fit.n_t) / fit.weights[:, None]
     total = r[weigh_rows].sum(axis=0)
+    records = (fit.b.reshape(fit.n_s, fit.n_t) / fit.weights[:, None])[weigh_rows].sum(axis=0)
     width = max(1, int(round(0.02 / (fit.time[1] - fit.time[0])))) if fit.n_t > 1 else 1
-    active = np.abs(np.convolve(total, np.ones(width) / width, mode="same")) > 6.0 * sigma / math.sqrt(width)
+    level = max(6.0 * sigma / math.sqrt(width), LIGHT_ACTIVITY_SHARE * float(np.max(np.abs(records), initial=0.0)))
+    active = np.abs(np.convolve(total, np.ones(width) / width, mode="same")) > level
     for tr in trials:  # only where no found vehicle is on the span
         arrival, offsets = fit.offsets(tr)
         length = fit.tables.length_m
@@ -308,10 +337,20 @@ def _light_vehicle(fit: _RecordsFit, trials: list[dict], weigh_rows: list[int], 
 
 
 def _split(trial: dict, v: float, max_spacing: float) -> list[dict]:
-    """A lane's entries split into vehicles where consecutive ones are more than ``max_spacing`` apart."""
+    """A lane's entries split into vehicles where consecutive ones are more than ``max_spacing``
+    apart, after merging those closer than :data:`MIN_AXLE_SPACING_M` (the larger kept)."""
     peaks = np.asarray(trial["peaks"], dtype=float)
+    heights = np.asarray(trial.get("heights", np.ones(peaks.size)), dtype=float)
+    keep = [0] if peaks.size else []
+    for i in range(1, peaks.size):
+        if (peaks[i] - peaks[keep[-1]]) * v < MIN_AXLE_SPACING_M:
+            if heights[i] > heights[keep[-1]]:
+                keep[-1] = i
+        else:
+            keep.append(i)
+    peaks, heights = peaks[keep], heights[keep]
     cuts = np.flatnonzero(np.diff(peaks) * v > max_spacing) + 1
-    return [dict(trial, peaks=g, v=v) for g in np.split(peaks, cuts)]
+    return [dict(trial, peaks=p, heights=h, v=v) for p, h in zip(np.split(peaks, cuts), np.split(heights, cuts))]
 
 
 def axles_from_records(window: StreamRecord, installation: Installation, model=None, track_m: float | None = 1.8,
@@ -385,8 +424,8 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
     entries = _entry_peaks(slopes, noise, dt)
     entry_column = {lane: col[ns[0]] for lane, ns in by_lane.items()}
     search = _RecordsFit(qs, dt, tables, track_m, entry_column, step=SEARCH_STEP)
-    trials = [{"lane": lane, "y": lanes_y[lane], "peaks": peaks * dt, "v": float(np.sqrt(np.prod(speed_range)))}
-              for lane, peaks in sorted(entries.items()) if peaks.size]
+    trials = [{"lane": lane, "y": lanes_y[lane], "peaks": peaks * dt, "heights": slopes[lane][peaks],
+               "v": float(np.sqrt(np.prod(speed_range)))} for lane, peaks in sorted(entries.items()) if peaks.size]
     for _ in range(2):
         _search_speeds(search, trials, speed_range, 2 if len(trials) > 1 else 1)
         trials, _ = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE)
@@ -397,9 +436,14 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
     trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width)
     weigh_rows = [col[n] for n in installation.weigh_stations]
     sigma = noise_level(records[:, weigh_rows].sum(axis=1))
-    light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range, window.t0_s)
+    light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range)
     if light is not None:
-        trials = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width)
+        with_light = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width)
+        loads = fit.axle_loads(with_light)
+        if all(float(np.sum(w)) >= MIN_LIGHT_GROSS_N and np.all(w > 0) and
+               speed_range[0] * 1.02 < tr["v"] < speed_range[1] / 1.02
+               for tr, w in zip(with_light, loads) if tr.get("light")):
+            trials = with_light
     misfit = 100.0 * fit.solve(trials) / max(float(np.linalg.norm(fit.b)), 1e-300)
     out = [AxleKinematics(lane=installation.lane_of(tr["y"]) if width > 0 else tr["lane"],
                           t_ref_s=window.t0_s + tr["t"], x_ref_m=0.0, speed_m_s=tr["v"], acceleration_m_s2=0.0,
