@@ -1,0 +1,179 @@
+"""Axles, speed and lane of each vehicle: from unlabelled detector hits (core.wim.axles) and from
+the bridge's own records (core.wim.record_axles).
+
+The records are built by ``build_record`` of ``test_wim_events.py`` (the engine's simulation of
+chosen clusters of vehicles on the default installation). ``python tests/core/test_wim_axles.py``
+prints the accuracy of both kinematics sources on 40 isolated trucks of population seed 31 (road
+classes and noise as stated), the figures docs/method.md quotes.
+"""
+from __future__ import annotations
+
+import runpy
+from dataclasses import replace
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from core.errors import CaseError
+from core.field.detectors import DetectorSpec, simulate_hits
+from core.vehicles.traffic import core_vehicle, draw_trucks
+from core.wim.axles import _align, assign_hits, check_hits
+from core.wim.events import find_vehicles
+from core.wim.installation import Installation, default_installation
+from core.wim.record import hits_array
+
+
+#: ``test_wim_events.py``'s module namespace, where the test records are built.
+records = SimpleNamespace(**runpy.run_path(str(Path(__file__).with_name("test_wim_events.py")),
+                                           run_name="wim_test_records"))
+
+
+@pytest.fixture(scope="module")
+def detectors():
+    return default_installation("detectors")
+
+
+@pytest.fixture(scope="module")
+def two_lane(detectors):
+    return records.build_record(detectors, records.two_lane_clusters(), 52.0)
+
+
+def test_hits_assigned_to_the_right_vehicles_two_lanes_following_truck(two_lane, detectors):
+    """Every hit of the two-lane record (side by side, a following pair in lane 0 with a truck in
+    lane 1 between them, cars) goes to the vehicle that made it."""
+    found = assign_hits(two_lane.record.hits, detectors)
+    truth = two_lane.truth
+    assert len(found) == len(truth) == 11
+    for kin, t in zip(found, truth):
+        assert set(kin.hit_index.tolist()) == set(t.hit_rows)
+        assert kin.lane == t.lane and kin.n_axles == len(t.spacings_m) + 1
+        assert abs(kin.arrival_s - t.arrival_s) < 0.005
+        # detectors 3 m apart, hits to 1 ms: speed within v²·1 ms / 3 m, spacings within v·1 ms
+        assert abs(kin.speed_m_s - t.speed_m_s) < t.speed_m_s**2 * 0.001 / 3.0
+        assert np.all(np.abs(kin.spacings_m - np.array(t.spacings_m)) < t.speed_m_s * 0.001)
+        assert kin.acceleration_m_s2 == 0.0  # two detectors: not observable
+
+
+def test_a_missed_hit_does_not_shift_the_others(two_lane, detectors):
+    hits = two_lane.record.hits
+    following = two_lane.truth[4]  # the second truck of the following pair (lane 0)
+    dropped = following.hit_rows[3]
+    kept = np.delete(np.arange(hits.size), dropped)
+    found = assign_hits(hits[kept], detectors)
+    assert [k.n_axles for k in found] == [len(t.spacings_m) + 1 for t in two_lane.truth]
+    for kin, t in zip(found, two_lane.truth):
+        assert set(kept[kin.hit_index].tolist()) == set(t.hit_rows) - {dropped}
+        assert np.all(np.abs(kin.spacings_m - np.array(t.spacings_m)) < 0.05)
+
+
+def test_alignment_keeps_order_and_skips_a_missing_hit():
+    a = np.array([0.0, 0.2, 0.5, 0.565, 0.63, 3.0, 3.1])
+    b = a + 0.15
+    assert _align(a, b, 0.06, 1.5) == [(i, i) for i in range(7)]
+    assert _align(a, np.delete(b, 3), 0.06, 1.5) == [(0, 0), (1, 1), (2, 2), (4, 3), (5, 4), (6, 5)]
+    assert _align(np.delete(a, 0), b, 0.06, 1.5) == [(i, i + 1) for i in range(6)]
+
+
+def test_three_detectors_give_the_acceleration_of_following_vehicles():
+    """Hits alone (no bridge): two accelerating trucks close behind each other in one lane and one
+    braking in the other, on three detectors."""
+    inst = replace(default_installation("detectors"), detector_positions_m=(-9.0, -5.0, -1.0))
+    trucks = draw_trucks(3, seed=5)
+    setups = [(0, -20.0, 0.6), (0, -55.0, 0.3), (1, -25.0, -0.8)]
+    vehicles = [replace(core_vehicle(dict(t.vehicle, start_position=x0)), acceleration_m_s2=a)
+                for t, (_, x0, a) in zip(trucks, setups)]
+    lanes, xs, ts = [], [], []
+    for (lane, _, _), h in zip(setups, simulate_hits(vehicles, DetectorSpec(positions_m=(-9.0, -5.0, -1.0),
+                                                                          resolution_s=0.0))):
+        for k, p in enumerate(h.positions_m):
+            lanes += [lane] * h.times_s.shape[1]
+            xs += [p] * h.times_s.shape[1]
+            ts += h.times_s[k].tolist()
+    found = assign_hits(hits_array(lanes, xs, ts), inst)
+    assert sorted((k.lane, k.n_axles) for k in found) == sorted((lane, v.linear_model().n_axles)
+                                                              for (lane, _, _), v in zip(setups, vehicles))
+    for v, (lane, x0, a) in zip(vehicles, setups):
+        kin = next(k for k in found if k.lane == lane and abs(k.arrival_s - v.time_to_travel(-x0)) < 0.01)
+        assert kin.acceleration_m_s2 == pytest.approx(a, abs=1e-6)
+        assert kin.speed_at(kin.arrival_s) == pytest.approx(v.speed_at(v.time_to_travel(-x0)), rel=1e-6)
+
+
+def test_hits_that_are_not_the_installations_are_refused(detectors):
+    hits = hits_array([0, 1, 2], [-4.0, -1.0, -1.0], [1.0, 1.1, 1.2])
+    with pytest.raises(CaseError) as err:
+        check_hits(hits, detectors)
+    assert err.value.field == "hits.2.lane"
+    with pytest.raises(CaseError) as err:
+        check_hits(hits_array([0, 0], [-4.0, -3.0], [1.0, np.inf]), detectors)
+    assert err.value.field == "hits.1.t_s"
+    bare = Installation(bridge=detectors.bridge, stations=detectors.stations, lanes=detectors.lanes,
+                        weigh_stations=detectors.weigh_stations, kinematics="records", axle_stations=("E1", "E2"))
+    with pytest.raises(CaseError) as err:
+        check_hits(hits_array([0], [-4.0], [1.0]), bare)
+    assert err.value.field == "hits"
+
+
+@pytest.fixture(scope="module")
+def smooth_two_lane():
+    """The two-lane record on a smooth road, for an installation without detectors: the clean
+    record is then the quasi-static response and the bridge's vibration."""
+    inst = default_installation("records")
+    return inst, records.build_record(inst, records.two_lane_clusters(), 52.0, road=None)
+
+
+@pytest.mark.parametrize("which", ["clean", "record"])
+def test_axles_and_speed_from_records_without_detectors(smooth_two_lane, which):
+    """No detectors: every truck (alone, side by side, following) with its axle count, spacings
+    within 0.15 m and speed within 2 % (measured on the clean record: 1 cm, 0.3 %), lane right, and
+    the cars as cars; on the clean record and on the same record with noise, offsets and drift."""
+    inst, built = smooth_two_lane
+    events = find_vehicles(getattr(built, which), inst)
+    assert [e.lanes for e in events] == [(0,), (0, 1), (0, 1), (1,), (1,), (0,), (0,)]
+    found = [v for e in events for v in e.vehicles]
+    assert len(found) == len(built.truth)
+    for v, t in zip(found, built.truth):
+        assert (v.kind, v.lane, v.n_axles) == (t.kind, t.lane, len(t.spacings_m) + 1)
+        assert v.kinematics.source == "records"
+        if t.kind == "truck":
+            assert abs(v.speed_m_s / t.speed_m_s - 1) < 0.02
+            assert np.all(np.abs(np.array(v.spacings_m) - t.spacings_m) < 0.15)
+            assert abs(v.arrival_s - t.arrival_s) < 0.01
+
+
+def accuracy(kinematics: str, road: str | None, n: int = 40, seed: int = 31) -> dict:
+    """Detection, false detections, axle count, lane, speed, spacing and lateral errors of ``n``
+    isolated trucks (one every 5 s, population ``seed``) with noise, offsets and drift."""
+    inst = default_installation(kinematics)
+    trucks = draw_trucks(n, seed=seed)
+    clusters = []
+    for i, t in enumerate(trucks):
+        clusters.append((1.0 + 5.0 * i, [(core_vehicle(t.vehicle), "truck", t.lane)], 200 + i))
+    built = records.build_record(inst, clusters, 5.0 * n + 2.0, road=road)
+    found = [v for e in find_vehicles(built.record, inst) for v in e.vehicles]
+    speed, spacing, lateral, axles_right, lane_right, detected = [], [], [], 0, 0, 0
+    for t in built.truth:
+        match = [v for v in found if abs(v.arrival_s - t.arrival_s) < 0.15]
+        if not match:
+            continue
+        v = match[0]
+        detected += 1
+        lane_right += v.lane == t.lane
+        lateral.append(v.lateral_position_m - t.lateral_position_m)
+        speed.append(abs(v.speed_m_s / t.speed_m_s - 1) * 100)
+        if v.n_axles == len(t.spacings_m) + 1:
+            axles_right += 1
+            spacing += np.abs(np.array(v.spacings_m) - t.spacings_m).tolist()
+    return {"kinematics": kinematics, "road": road or "smooth", "trucks": n, "detected": detected,
+            "false_detections": len(found) - detected, "axle_count_correct": axles_right, "lane_correct": lane_right,
+            "speed_error_percent_p95": float(np.percentile(speed, 95)),
+            "speed_within_2_percent": float(np.mean(np.array(speed) < 2.0)),
+            "spacing_error_m_p95": float(np.percentile(spacing, 95)),
+            "spacing_within_0_15_m": float(np.mean(np.array(spacing) < 0.15)),
+            "lateral_rms_m": float(np.sqrt(np.mean(np.square(lateral))))}
+
+
+if __name__ == "__main__":
+    for kinematics, road in (("detectors", "average"), ("records", None), ("records", "good"), ("records", "average")):
+        print(accuracy(kinematics, road))
