@@ -325,7 +325,7 @@ def _vehicles(window: StreamRecord, found: Sequence[AxleKinematics], installatio
         y = float(y)
         if model.width_m > 0.0 and installation.lane_of(y) != kin.lane:
             warnings.append(f"vehicle {iv}: its lateral position {y:.2f} m is nearer lane "
-                            f"{installation.lane_of(y)} than its detectors' lane {kin.lane}")
+                            f"{installation.lane_of(y)} than lane {kin.lane}, where its axles were found")
         wheels = (y,) if not s.track_m else (y - 0.5 * s.track_m, y + 0.5 * s.track_m)
         paths = tuple(AxlePath(vehicle=iv, axle=a, position_x_m=positions[iv][:, a], wheel_y_m=wheels)
                       for a in range(kin.n_axles))

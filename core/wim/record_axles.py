@@ -374,11 +374,16 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
        stations' records best. The speed ties the entry times to the mid-span gauges' response;
     4. *axles*: candidates whose least-squares load is below :data:`MIN_AXLE_SHARE` of the lane's
        heaviest are dropped (a dynamic load's wiggle at the entry gauge, which the mid-span gauges
-       do not confirm); the rest split into vehicles where consecutive axles are more than
-       :data:`MAX_AXLE_SPACING_M` apart, each vehicle's speed searched again;
+       do not confirm), the speed searched again and the light ones dropped again; the rest split
+       into vehicles where consecutive axles are more than :data:`MAX_AXLE_SPACING_M` apart (those
+       closer than :data:`MIN_AXLE_SPACING_M` merged), each vehicle's speed searched again;
     5. *refinement*: every vehicle's arrival, speed, spacings and lateral position by nonlinear
        least squares of all the stations' records, the axle loads eliminated (variable
-       projection); light axles dropped again.
+       projection, :meth:`_RecordsFit.refine`); implausible axles and vehicles dropped and the fit
+       repeated (:func:`_refined`);
+    6. *light vehicles*: activity the found vehicles leave unexplained while none of them is on the
+       span is one light vehicle (:func:`_light_vehicle`), kept if it weighs
+       :data:`MIN_LIGHT_GROSS_N` at least.
 
     Parameters
     ----------

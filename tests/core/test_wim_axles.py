@@ -157,7 +157,7 @@ def accuracy(kinematics: str, road: str | None, n: int = 40, seed: int = 31) -> 
         match = [v for v in found if abs(v.arrival_s - t.arrival_s) < 0.15]
         if not match:
             continue
-        v = match[0]
+        v = max(match, key=lambda x: x.gross_weight_estimate_n)  # not a lighter echo arriving with it
         detected += 1
         lane_right += v.lane == t.lane
         lateral.append(v.lateral_position_m - t.lateral_position_m)
