@@ -155,8 +155,16 @@ def stream_accuracy(truth, result: dict) -> dict:
             "moses": {"gross_vehicle_weight": [], "group_of_axles": [], "single_axle": []}}
     multi = {"best": {"gross_vehicle_weight": []}, "moses": {"gross_vehicle_weight": []}}
     covered_gross, covered_axle, n_axle = 0, 0, 0
+    rows = []
     for i, j in pairs:
         tv, w = trucks[i], weighed[j]
+        rows.append({"arrival_s": tv.arrival_s, "lane": tv.lane, "configuration": tv.configuration,
+                     "axles": len(tv.static_axle_loads_n), "axles_found": len(w["axle_loads_n"]),
+                     "gross_n": float(sum(tv.static_axle_loads_n)), "gross_weighed_n": w["gross_weight_n"],
+                     "gross_moses_n": w["moses_gross_weight_n"], "speed_m_s": tv.speed_m_s,
+                     "speed_found_m_s": w["speed_m_s"], "lateral_m": tv.lateral_position_m,
+                     "lateral_found_m": w["lateral_position_m"], "event": w["event"],
+                     "gross_interval_n": list(w["gross_weight_interval_n"]), "warnings": w["warnings"]})
         lane_ok += int(w["lane"] == tv.lane)
         speed_err.append(100.0 * (w["speed_m_s"] - tv.speed_m_s) / tv.speed_m_s)
         lateral_err.append(w["lateral_position_m"] - tv.lateral_position_m)
@@ -199,6 +207,9 @@ def stream_accuracy(truth, result: dict) -> dict:
                               "cost323": _classes(multi["best"]), "moses": {"cost323": _classes(multi["moses"])}},
         "coverage": {"gross_weight": covered_gross / len(pairs) if pairs else None,
                      "axle": covered_axle / n_axle if n_axle else None, "n_trucks": len(pairs), "n_axles": n_axle},
+        "missed": [{"arrival_s": trucks[i].arrival_s, "lane": trucks[i].lane, "axles": len(trucks[i].spacings_m) + 1}
+                   for i in unmatched if i not in {unmatched[k] for k, _ in as_car}],
+        "trucks_weighed": rows,
     }
 
 
