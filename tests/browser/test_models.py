@@ -204,7 +204,8 @@ def test_files_an_operator_placed_are_listed_and_offered_or_flagged(dashboard, c
     assert note.get_attribute("data-state") == "unusable" and "not a usable calibrated model file" in note.inner_text()
     operator.get_by_test_id("saved-model-use").click()
     assert dashboard.el("models-error").is_hidden()
-    assert dashboard.case_json()["identification"]["model"] == {"file": "bridge-a.json"}
+    # The editor may already show the server's resolved case (its defaults filled in): the file is what "use" set.
+    assert dashboard.case_json()["identification"]["model"]["file"] == "bridge-a.json"
     assert note.get_attribute("data-state") == "saved" and "no calibration job recorded" in note.inner_text()
 
     # The stray file deleted from the page; the operator's stays.

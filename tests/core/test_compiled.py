@@ -101,13 +101,15 @@ def recorded():
     finally:
         for holder, name, kernel in originals:
             setattr(holder, name, kernel)
-    calls.update(_synthetic())
+    for key, args in _synthetic().items():  # beside what the runs recorded (which depends on the caches)
+        calls.setdefault(key, []).extend(args)
     return calls
 
 
 def _synthetic() -> dict:
     """Arguments for the kernels the runs above do not call: the banded Cholesky of a given α and a
-    plate field's scattered patch averages."""
+    plate field's scattered patch averages; and for one they call only while the static influence
+    fields are not in the modes cache yet (the tyre patch's pieces of an element line)."""
     rng = np.random.default_rng(7)
     n, kd = 7, 2
     b = rng.normal(size=(n, n))
@@ -124,7 +126,8 @@ def _synthetic() -> dict:
     plate = (rng.normal(size=(nx * ny, 16)), nx, ny, 6.0, 4.0, x, y, 0.25, 0.5, np.empty(x.size))
     return {("identification", "banded_cholesky"): [(band,)],
             ("identification", "banded_cholesky_solve"): [(factor, rng.normal(size=(n, 2)))],
-            ("vehicles", "plate_patch_average"): [plate]}
+            ("vehicles", "plate_patch_average"): [plate],
+            ("vehicles", "element_pieces"): [(0.3, 1.7, 4, 0.5, np.zeros(8, dtype=np.int64), np.zeros((8, 4)))]}
 
 
 def _conform(args: tuple, signature: tuple):
