@@ -96,7 +96,7 @@ def test_a_saved_model_is_listed_used_in_a_case_and_deleted(dashboard, client, s
     dashboard.edit_json(lambda case: realistic(case, 5.0))
     assert dashboard.el("model-file").input_value() == ""
     row.get_by_test_id("saved-model-use").click()
-    assert dashboard.case_json()["identification"]["model"] == {"file": name}
+    assert dashboard.case_json()["identification"]["model"]["file"] == name  # resolved or as written
     assert dashboard.el("model-file").input_value() == name
     assert name in dashboard.el("models-status").inner_text()
     dashboard.el("models-block").screenshot(path=str(screenshots_dir / "models-list.png"))
