@@ -16,6 +16,7 @@ from app.settings import Settings
 from core import presets, read_stream, write_stream
 
 from .conftest import BASE_URL, poll
+from .test_dask_isolation import blind_cluster  # noqa: F401 - a fixture: Dask workers blind to the data dir
 
 #: 25 s of the wim preset's traffic with seed 1: three trucks (one event with two of them) and six cars.
 DURATION, SEED = 25.0, 1
@@ -216,3 +217,17 @@ def test_an_upload_over_the_size_limit_is_refused(api, case):
         resp = small.post("/api/wim/records", data={"case": json.dumps(case)},
                           files={"measurements": ("r.csv", "x" * 2000)})
         assert resp.status_code == 413 and "AXLELOAD_MAX_UPLOAD_BYTES" in resp.json()["detail"]
+
+
+def test_streams_and_weighing_on_workers_that_cannot_see_the_data_dir(api, case, blind_cluster):
+    """On Dask the record, truth and forces come back through Dask, and a stream's record goes to the
+    weighing worker as bytes: the workers never open the service's data directory."""
+    cluster, data_dir = blind_cluster
+    with api(data_dir=data_dir, dask_address=cluster.scheduler_address) as http:
+        assert not http.app.state.service.runner.shares_disk
+        stream = weighed(http, http.post("/api/streams", json={"case": case, "duration": DURATION, "seed": SEED}))
+        assert (data_dir / "jobs" / stream["id"] / "record.csv").is_file()  # stored by the service
+        job = weighed(http, http.post("/api/wim", json={"case": case, "stream": stream["id"]}))
+        assert job["summary"]["trucks"] == stream["summary"]["trucks"] == 3
+        assert http.get(f"/api/wim/{job['id']}/vehicles/0/forces").status_code == 200
+        assert http.get(f"/api/jobs/{job['id']}/result?format=md").text.startswith("# Traffic report")
