@@ -43,7 +43,10 @@ def test_image_command_serves_health(tmp_path):
 
 
 def test_dockerfile_basics():
-    assert DOCKERFILE.startswith("#") and "FROM python:3.11-slim" in DOCKERFILE
+    # The real base stays the default; a machine without a registry names a local one (--build-arg).
+    lines = [line.strip() for line in DOCKERFILE.splitlines() if line.strip() and not line.startswith("#")]
+    assert DOCKERFILE.startswith("#") and lines[0] == "ARG BASE_IMAGE=python:3.11-slim"
+    assert all(line.startswith("FROM ${BASE_IMAGE}") for line in lines if line.startswith("FROM"))
     assert re.search(r"^USER axleload$", DOCKERFILE, flags=re.M)
     assert 'VOLUME ["/data"]' in DOCKERFILE and "AXLELOAD_DATA_DIR=/data" in DOCKERFILE
     ignored = (ROOT / ".dockerignore").read_text().split()
