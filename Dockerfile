@@ -1,13 +1,14 @@
-ARG BASE_IMAGE=python:3.11-slim
 # axleload web service: one uvicorn worker on the embedded defaults (SQLite, local process pool).
 #   docker build -t axleload .
-#   docker run -p 8000:8000 -v axleload-data:/data axleload
+#   docker run --hostname axleload -p 8000:8000 -v axleload-data:/data axleload
 # Served under another name than localhost, or reachable by others: name the host and set a token,
-#   docker run -p 8000:8000 -v axleload-data:/data -e AXLELOAD_ALLOWED_HOSTS=bridges.example.org \
+#   docker run --hostname axleload -p 8000:8000 -v axleload-data:/data \
+#              -e AXLELOAD_ALLOWED_HOSTS=bridges.example.org \
 #              -e AXLELOAD_API_TOKEN=... axleload
 # BASE_IMAGE: any image with Python 3.11 as `python` and `pip` on the PATH and `useradd` will do
 # (without a registry, one made from Debian packages: docs/deploy.md). Build with `--format docker`
 # under podman or buildah, or the HEALTHCHECK is dropped (the OCI format has none).
+ARG BASE_IMAGE=python:3.11-slim
 
 # Stage 1: the wheel, built from the sources, and the list of its dependencies.
 FROM ${BASE_IMAGE} AS wheel

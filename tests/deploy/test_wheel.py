@@ -69,7 +69,8 @@ def test_wheel_installs_outside_the_checkout_and_serves(tmp_path):
     venv = tmp_path / "venv"
     t = time.monotonic()
     _run([sys.executable, "-m", "venv", venv], env=env)
-    _run([venv / "bin" / "python", "-m", "pip", "install", "--quiet", wheel], env=env, cwd=tmp_path)
+    # (--no-compile: quicker; the modules the service imports are compiled when it first imports them)
+    _run([venv / "bin" / "python", "-m", "pip", "install", "--quiet", "--no-compile", wheel], env=env, cwd=tmp_path)
     times["install"] = round(time.monotonic() - t, 1)
 
     run_dir = tmp_path / "run"  # nothing of the checkout on sys.path: not the cwd, not PYTHONPATH
