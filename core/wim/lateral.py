@@ -253,12 +253,24 @@ class _StaticFit:
 
     def __init__(self, records, tables, positions, track_m, width, knot: int | None = None):
         self.tables, self.track, self.width = tables, track_m, max(1, int(width))
-        self.positions = [np.asarray(p, dtype=float) for p in positions]
-        self.located = [tables.locate(p) for p in self.positions]
         self.step = max(1, self.width // 4)
         self.b = self.smooth(records).ravel()
+        self.n_out, self.n_s = -(-records.shape[0] // self.step), records.shape[1]
         self.cache: dict[tuple[int, float], np.ndarray] = {}
-        self.bases = [[self._basis(on[:, a], knot) for a in range(on.shape[1])] for on, _, _ in self.located]
+        # each vehicle's columns are zero but while it is on the span: only that band (and the
+        # smoothing's reach either side, from a multiple of the step) is computed
+        self.bands, self.positions, self.located, self.bases = [], [], [], []
+        for p in positions:
+            p = np.asarray(p, dtype=float)
+            on = tables.locate(p)[0]
+            rows = np.flatnonzero(on.any(axis=1))
+            lo = 0 if rows.size == 0 else max(0, int(rows[0]) - 2 * self.width)
+            lo -= lo % self.step
+            hi = p.shape[0] if rows.size == 0 else min(p.shape[0], int(rows[-1]) + 2 * self.width + 1)
+            self.bands.append((lo, hi))
+            self.positions.append(p[lo:hi])
+            self.located.append(tables.locate(p[lo:hi]))
+            self.bases.append([self._basis(on[:, a], knot)[lo:hi] for a in range(on.shape[1])])
 
     @staticmethod
     def _basis(on: np.ndarray, knot: int | None) -> np.ndarray:
@@ -285,8 +297,11 @@ class _StaticFit:
             parts = [cols[:, :, a, None] * basis[None, :, :] for a, basis in enumerate(self.bases[k])]
             cols = np.concatenate(parts, axis=2)
             n_c = cols.shape[2]
-            smooth = self.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_c))
-            self.cache[key] = smooth.reshape(-1, n_s, n_c).reshape(-1, n_c)
+            smooth = self.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_c)).reshape(-1, n_s, n_c)
+            out = np.zeros((self.n_out, n_s, n_c))
+            first = self.bands[k][0] // self.step
+            out[first:first + smooth.shape[0]] = smooth
+            self.cache[key] = out.reshape(-1, n_c)
         return self.cache[key]
 
     def solve(self, ys) -> tuple[np.ndarray, float]:

@@ -35,13 +35,17 @@ MIN_AXLE_SHARE, MIN_AXLE_LOAD_N = 0.25, 1000.0
 MIN_AXLE_SPACING_M = 1.0
 #: Every how many samples the speed search and the refinement read the records.
 SEARCH_STEP, REFINE_STEP = 4, 2
-#: Speed grids of the search: coarse relative step, then a fine one around the best (± one coarse step).
-SPEED_STEP_COARSE, SPEED_STEP_FINE = 0.05, 0.01
+#: Speed grids of the search: a coarse relative step over the whole range, then steps five times
+#: finer around the best (± one step of the grid before) down to the fine one.
+SPEED_STEP_COARSE, SPEED_STEP_FINE = 0.1, 0.004
 #: Where activity shows no axle: a light vehicle of two axles this far apart (m).
 CAR_SPACING_M = 2.6
-#: A vehicle found from its entries whose load is below this share of the window's heaviest, or
-#: this many times below one on the span at the same time, is dropped.
-MIN_VEHICLE_SHARE, MASK_RATIO = 0.05, 6.0
+#: A vehicle found from its entries is dropped if its load is below this share of the window's
+#: heaviest; or this many times below one on the span at the same time, or half as many times
+#: below one arriving within ECHO_S (s) of it (that vehicle's echo at another lane's entry gauge);
+#: or if it follows a vehicle of its lane with its front axle less than MIN_GAP_M (m) behind
+#: that one's rear axle (the dynamic wiggles of a vehicle's entry gauge, after its entries).
+MIN_VEHICLE_SHARE, MASK_RATIO, ECHO_S, MIN_GAP_M = 0.05, 6.0, 0.05, 2.0
 #: A light vehicle is looked for where the residual exceeds this share of the records' peak, and
 #: kept if it weighs this much (N) at least, with a speed inside the range.
 LIGHT_ACTIVITY_SHARE, MIN_LIGHT_GROSS_N = 0.03, 5000.0
@@ -153,26 +157,42 @@ class _RecordsFit:
 
     def best_speed(self, trials: list[dict], k: int, speed_range) -> float:
         """Trial ``k``'s speed by a grid search (coarse, then fine), the others held."""
+        # normal equations by blocks: the others' part once, the trial's only over its band of samples
         others = [self.columns(tr) for i, tr in enumerate(trials) if i != k]
-        if others:
-            q, _ = np.linalg.qr(np.hstack(others))
-            b_perp = self.b - q @ (q.T @ self.b)
-        else:
-            q, b_perp = None, self.b
+        A = np.hstack(others) if others else np.zeros((self.b.size, 0))
+        A3 = A.reshape(self.n_s, self.n_t, -1)
+        B = self.b.reshape(self.n_s, self.n_t)
+        AtA, Atb, btb = A.T @ A, A.T @ self.b, float(self.b @ self.b)
+        trial = trials[k]
 
         def score(v: float) -> float:
-            H = self.columns(dict(trials[k], v=float(v)))
-            if q is not None:
-                H = H - q @ (q.T @ H)
-            w, _ = _least_squares(H, b_perp)
-            return float(np.linalg.norm(H @ w - b_perp))
+            arrival, offsets = self.offsets(dict(trial, v=float(v)))
+            x = (self.time - arrival)[:, None] * v - offsets[None, :]
+            rows = np.flatnonzero(((x > 0.0) & (x < self.tables.length_m)).any(axis=1))
+            if rows.size == 0:
+                return math.sqrt(max(btb - Atb @ _least_squares(A, self.b)[0], 0.0)) if A.size else math.sqrt(btb)
+            band = slice(int(rows[0]), int(rows[-1]) + 1)
+            H = (self.tables.columns(x[band], trial["y"], self.track) * self.weights[:, None, None])
+            H = H.reshape(-1, H.shape[2])
+            HtH = H.T @ H
+            Htb = H.T @ B[:, band].ravel()
+            AtH = A3[:, band].reshape(H.shape[0], -1).T @ H
+            G = np.block([[AtA, AtH], [AtH.T, HtH]])
+            rhs = np.concatenate([Atb, Htb])
+            G[np.diag_indices_from(G)] += 1e-10 * max(float(np.trace(G)) / G.shape[0], 1e-300)
+            w = np.linalg.solve(G, rhs)
+            return math.sqrt(max(btb - float(w @ rhs), 0.0))
 
         lo, hi = speed_range
-        grid = np.exp(np.arange(math.log(lo), math.log(hi) + 1e-12, SPEED_STEP_COARSE))
-        best = float(grid[int(np.argmin([score(v) for v in grid]))])
-        fine = best * np.exp(np.arange(-SPEED_STEP_COARSE, SPEED_STEP_COARSE + 1e-12, SPEED_STEP_FINE))
-        fine = fine[(fine >= lo) & (fine <= hi)]
-        return float(fine[int(np.argmin([score(v) for v in fine]))])
+        best, step = None, SPEED_STEP_COARSE
+        grid = np.exp(np.arange(math.log(lo), math.log(hi) + 1e-12, step))
+        while True:
+            best = float(grid[int(np.argmin([score(v) for v in grid]))])
+            if step <= SPEED_STEP_FINE * 1.0001:
+                return best
+            grid = best * np.exp(np.arange(-step, step + 1e-12, step / 5))
+            grid = grid[(grid >= lo) & (grid <= hi)]
+            step /= 5
 
     def refine(self, trials: list[dict], speed_range, max_spacing: float, bands, width: float) -> list[dict]:
         """Every trial's arrival, speed, spacings and lateral position by nonlinear least squares
@@ -265,13 +285,14 @@ def _search_speeds(search: _RecordsFit, trials: list[dict], speed_range, sweeps:
             trials[k]["v"] = search.best_speed(trials, k, speed_range)
 
 
-def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: float, bands, width: float) -> list[dict]:
+def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: float, bands, width: float,
+             lanes_y) -> list[dict]:
     """Refined trials, implausible parts dropped (and the fit repeated) until none is: axles fitted
     lighter than :data:`MIN_AXLE_SHARE` of their vehicle's heaviest; vehicles left with one axle,
-    lighter than :data:`MIN_VEHICLE_SHARE` of the window's heaviest or :data:`MASK_RATIO` times
-    lighter than one on the span at the same time (but a light vehicle put in for unexplained
-    activity), or whose speed went to a bound of the range (what fits there is the vibration or a
-    heavier vehicle's echo at the other entry gauge, not a vehicle)."""
+    lighter than :data:`MIN_VEHICLE_SHARE` of the window's heaviest, masked by a heavier one (see
+    :data:`MASK_RATIO`; but a light vehicle put in for unexplained activity), or whose speed went
+    to a bound of the range (what fits there is the vibration or a heavier vehicle's echo at the
+    other entry gauge, not a vehicle)."""
     lo, hi = speed_range
     for _ in range(4):
         trials = fit.refine(trials, speed_range, max_spacing, bands, width)
@@ -279,10 +300,25 @@ def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: flo
         gross = [float(np.sum(w)) for w in fit.axle_loads(kept)] if kept else []
         top = max(gross, default=0.0)
         spans = [_span(fit, tr) for tr in kept]
+        layout = [fit.offsets(tr) for tr in kept]
+        lane = [int(np.argmin(np.abs(np.asarray(lanes_y) - tr["y"]))) for tr in kept]
 
-        def masked(i: int) -> bool:  # a much heavier vehicle on the span meanwhile: its echo
-            return any(j != i and gross[j] >= MASK_RATIO * gross[i] and spans[j][0] < spans[i][1]
-                       and spans[i][0] < spans[j][1] for j in range(len(kept)))
+        def masked(i: int) -> bool:
+            for j in range(len(kept)):
+                if j == i:
+                    continue
+                overlap = spans[j][0] < spans[i][1] and spans[i][0] < spans[j][1]
+                if not overlap:
+                    continue
+                if gross[j] >= MASK_RATIO * gross[i] or (  # an echo of a much heavier vehicle,
+                        gross[j] >= 0.5 * MASK_RATIO * gross[i] and abs(spans[j][0] - spans[i][0]) < ECHO_S):
+                    return True  # or of a heavier one arriving with it
+                if lane[j] == lane[i] and spans[j][0] <= spans[i][0]:
+                    # behind another vehicle of its lane, overlapping it: found in that one's wiggles
+                    (t_lead, o_lead), (t_follow, _) = layout[j], layout[i]
+                    if kept[j]["v"] * (t_follow - t_lead) - o_lead[-1] < MIN_GAP_M:
+                        return True
+            return False
 
         plausible = [tr for i, (tr, g) in enumerate(zip(kept, gross))
                      if len(tr["s"]) >= 1 and lo * 1.02 < tr["v"] < hi / 1.02
@@ -369,7 +405,7 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
        :data:`FEATURE_SHARE` of the window's largest are candidate axles, but for those another
        lane's station shows :data:`CROSSTALK_RATIO` times larger (a neighbour lane's axle);
     3. *speed*: each lane's candidates as one trial vehicle whose speed is searched on a grid
-       (steps of :data:`SPEED_STEP_COARSE`, then :data:`SPEED_STEP_FINE`), the other lanes' held,
+       (steps of :data:`SPEED_STEP_COARSE`, refined fivefold down to :data:`SPEED_STEP_FINE`), the other lanes' held,
        twice round: the speed whose model response (axle loads by least squares) fits all the
        stations' records best. The speed ties the entry times to the mid-span gauges' response;
     4. *axles*: candidates whose least-squares load is below :data:`MIN_AXLE_SHARE` of the lane's
@@ -433,17 +469,19 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
                "v": float(np.sqrt(np.prod(speed_range)))} for lane, peaks in sorted(entries.items()) if peaks.size]
     for _ in range(2):
         _search_speeds(search, trials, speed_range, 2 if len(trials) > 1 else 1)
-        trials, _ = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE)
+        trials, changed = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE)
+        if not changed:
+            break
     trials = [part for tr in trials for part in _split(tr, tr["v"], max_axle_spacing_m) if len(part["peaks"]) > 1]
     if len(trials) > 1:
         _search_speeds(search, trials, speed_range, 1)
     fit = _RecordsFit(qs, dt, tables, track_m, entry_column, step=REFINE_STEP)
-    trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width)
+    trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width, lanes_y)
     weigh_rows = [col[n] for n in installation.weigh_stations]
     sigma = noise_level(records[:, weigh_rows].sum(axis=1))
     light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range)
     if light is not None:
-        with_light = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width)
+        with_light = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width, lanes_y)
         loads = fit.axle_loads(with_light)
         if all(float(np.sum(w)) >= MIN_LIGHT_GROSS_N and np.all(w > 0) and
                speed_range[0] * 1.02 < tr["v"] < speed_range[1] / 1.02
