@@ -152,7 +152,7 @@ def test_every_field_from_the_schema_and_a_truck_axle_table_run(dashboard, clien
     assert (kin["source"], kin["positions"], kin["jitter"]) == ("detectors", [-20, -15, -10], 0.0005)
     el("kinematics-source").select_option("exact")
     el("ident-model-toggle").uncheck()
-    assert "model" not in dashboard.case_json()["identification"]
+    assert dashboard.case_json()["identification"].get("model") is None  # left out, or null once resolved
     labels = el("ident-method").locator("option").all_inner_texts()
     assert all(label.split(":")[0] in methods for label in labels)
 
