@@ -15,6 +15,7 @@ from scipy.ndimage import gaussian_filter1d
 from scipy.optimize import least_squares
 from scipy.signal import find_peaks
 
+from ..errors import CaseError
 from .axles import MAX_AXLE_SPACING_M, SPEED_RANGE_M_S, AxleKinematics
 from .baseline import channel_names, noise_level
 from .installation import Installation
@@ -90,7 +91,7 @@ def _entry_peaks(slopes: dict[int, np.ndarray], noise: dict[int, float], dt_s: f
 def _least_squares(H: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares coefficients of ``H w ≈ b`` by the normal equations (a few columns, many
     rows), with a ridge of 1e-10 of their mean diagonal against a column that is all zero; also the
-    Cholesky-free inverse of the Gram matrix (for projections)."""
+    inverse of that Gram matrix (for the projections of the Jacobian)."""
     G = H.T @ H
     G[np.diag_indices_from(G)] += 1e-10 * max(float(np.trace(G)) / max(G.shape[0], 1), 1e-300)
     G_inv = np.linalg.inv(G)
@@ -163,16 +164,17 @@ class _RecordsFit:
         A3 = A.reshape(self.n_s, self.n_t, -1)
         B = self.b.reshape(self.n_s, self.n_t)
         AtA, Atb, btb = A.T @ A, A.T @ self.b, float(self.b @ self.b)
+        alone = math.sqrt(max(btb - float(Atb @ _least_squares(A, self.b)[0]), 0.0)) if A.size else math.sqrt(btb)
         trial = trials[k]
 
         def score(v: float) -> float:
             arrival, offsets = self.offsets(dict(trial, v=float(v)))
             x = (self.time - arrival)[:, None] * v - offsets[None, :]
             rows = np.flatnonzero(((x > 0.0) & (x < self.tables.length_m)).any(axis=1))
-            if rows.size == 0:
-                return math.sqrt(max(btb - Atb @ _least_squares(A, self.b)[0], 0.0)) if A.size else math.sqrt(btb)
+            if rows.size == 0:  # the trial never on the span: the others' fit alone
+                return alone
             band = slice(int(rows[0]), int(rows[-1]) + 1)
-            H = (self.tables.columns(x[band], trial["y"], self.track) * self.weights[:, None, None])
+            H = self.tables.columns(x[band], trial["y"], self.track) * self.weights[:, None, None]
             H = H.reshape(-1, H.shape[2])
             HtH = H.T @ H
             Htb = H.T @ B[:, band].ravel()
@@ -441,6 +443,11 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
 
         model = modal_model(installation.bridge)
     by_lane = axle_stations_by_lane(installation)
+    missing = [lane for lane in range(len(installation.lanes)) if lane not in by_lane]
+    if missing:
+        raise CaseError("kinematics.stations", f"lane(s) {missing} have no axle station (a strain gauge near the "
+                        "entry support under the lane, nearer its centre than any other lane's): their axles "
+                        "cannot be found from the records")
     names = list(installation.weigh_stations) + [n for n in installation.axle_stations
                                                  if n not in installation.weigh_stations]
     stations = [installation.station(n) for n in names]

@@ -115,6 +115,15 @@ def test_hits_that_are_not_the_installations_are_refused(detectors):
     assert err.value.field == "hits"
 
 
+def test_a_lane_without_an_axle_station_is_refused(two_lane, detectors):
+    one_gauge = Installation(bridge=detectors.bridge, stations=detectors.stations, lanes=detectors.lanes,
+                             weigh_stations=detectors.weigh_stations, accelerometers=detectors.accelerometers,
+                             kinematics="records", axle_stations=("E1",))
+    with pytest.raises(CaseError) as err:
+        find_vehicles(two_lane.record, one_gauge)
+    assert err.value.field == "kinematics.stations" and "[1]" in err.value.message
+
+
 @pytest.fixture(scope="module")
 def smooth_two_lane():
     """The two-lane record on a smooth road, for an installation without detectors: the clean
