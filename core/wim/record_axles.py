@@ -48,8 +48,8 @@ CAR_SPACING_M = 2.6
 #: that one's rear axle (the dynamic wiggles of a vehicle's entry gauge, after its entries).
 MIN_VEHICLE_SHARE, MASK_RATIO, ECHO_S, MIN_GAP_M = 0.05, 6.0, 0.05, 2.0
 #: A light vehicle is looked for where the residual exceeds this share of the records' peak, and
-#: kept if it weighs this much (N) at least, with a speed inside the range.
-LIGHT_ACTIVITY_SHARE, MIN_LIGHT_GROSS_N = 0.03, 5000.0
+#: kept if it weighs this much (N) at least, with a speed inside the range; at most this many per window.
+LIGHT_ACTIVITY_SHARE, MIN_LIGHT_GROSS_N, MAX_LIGHT_VEHICLES = 0.03, 5000.0, 4
 
 
 def axle_stations_by_lane(installation: Installation) -> dict[int, list[str]]:
@@ -420,8 +420,8 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
        projection, :meth:`_RecordsFit.refine`); implausible axles and vehicles dropped and the fit
        repeated (:func:`_refined`);
     6. *light vehicles*: activity the found vehicles leave unexplained while none of them is on the
-       span is one light vehicle (:func:`_light_vehicle`), kept if it weighs
-       :data:`MIN_LIGHT_GROSS_N` at least.
+       span is a light vehicle (:func:`_light_vehicle`), kept if it weighs
+       :data:`MIN_LIGHT_GROSS_N` at least; again, up to :data:`MAX_LIGHT_VEHICLES`.
 
     Parameters
     ----------
@@ -486,14 +486,18 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
     trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width, lanes_y)
     weigh_rows = [col[n] for n in installation.weigh_stations]
     sigma = noise_level(records[:, weigh_rows].sum(axis=1))
-    light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range)
-    if light is not None:
+    for _ in range(MAX_LIGHT_VEHICLES):  # light vehicles one at a time, while activity is left unexplained
+        light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range)
+        if light is None:
+            break
         with_light = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width, lanes_y)
         loads = fit.axle_loads(with_light)
-        if all(float(np.sum(w)) >= MIN_LIGHT_GROSS_N and np.all(w > 0) and
-               speed_range[0] * 1.02 < tr["v"] < speed_range[1] / 1.02
-               for tr, w in zip(with_light, loads) if tr.get("light")):
-            trials = with_light
+        if sum(bool(tr.get("light")) for tr in with_light) <= sum(bool(tr.get("light")) for tr in trials) or not all(
+                float(np.sum(w)) >= MIN_LIGHT_GROSS_N and np.all(w > 0)
+                and speed_range[0] * 1.02 < tr["v"] < speed_range[1] / 1.02
+                for tr, w in zip(with_light, loads) if tr.get("light")):
+            break
+        trials = with_light
     misfit = 100.0 * fit.solve(trials) / max(float(np.linalg.norm(fit.b)), 1e-300)
     out = [AxleKinematics(lane=installation.lane_of(tr["y"]) if width > 0 else tr["lane"],
                           t_ref_s=window.t0_s + tr["t"], x_ref_m=0.0, speed_m_s=tr["v"], acceleration_m_s2=0.0,
