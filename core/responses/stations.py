@@ -17,8 +17,7 @@ import numpy as np
 from ..bridge.deck import off_deck_message, on_deck, point_on_deck
 from ..errors import CaseError
 
-__all__ = ["EDGE_TOL", "Station", "check_layout", "deck_extent_text", "off_deck_message", "on_deck", "point_on_deck",
-           "station_point"]
+__all__ = ["Station", "check_layout", "station_point"]  # the on-deck rule itself is core.bridge.deck's
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ import pytest
 
 from core.identification import _kernels as ident_kernels
 from core.simulation import _kernels
+from core.simulation._jit_dense import newmark_steps_dense
 from core.bridge.beam import BeamSpec
 from core.bridge.plate import PlateSpec
 from core.vehicles.roughness import RoughnessSpec
@@ -32,7 +33,7 @@ def slab():
 def _run_both(monkeypatch, *args):
     fast = simulate(*args)
     with monkeypatch.context() as m:
-        m.setattr(_kernels, "newmark_steps", _kernels.newmark_steps_dense)
+        m.setattr(_kernels, "newmark_steps", newmark_steps_dense)
         dense = simulate(*args)
     return fast, dense
 
