@@ -6,7 +6,8 @@
 * ``vehicles``: one entry per weighed truck, ``arrival_s`` (when its front axle is at x = 0 on
   the record's clock), ``lane`` (index into the installation's lanes), ``lateral_position_m``,
   ``speed_m_s``, ``axle_spacings_m``, ``axle_loads_n`` and ``axle_load_interval_n`` (95 %,
-  ``[low, high]`` per axle), ``group_loads_n`` (tandems and tridems summed, single axles alone),
+  ``[low, high]`` per axle), ``group_loads_n`` (tandems and tridems summed, single axles alone) with
+  ``group_load_interval_n`` and ``group_sizes`` (axles per group),
   ``gross_weight_n`` and ``gross_weight_interval_n``, ``kind``, ``event`` (index into
   ``events``), ``residual_percent`` (the event's fit) and ``warnings``;
 * ``cars``: how many light vehicles were counted and not weighed;
@@ -169,6 +170,7 @@ def to_json(result: dict) -> dict:
             "lateral_position_m": _round(v["lateral_position_m"], 3), "speed_m_s": _round(v["speed_m_s"], 3),
             "axle_spacings_m": _round(v["axle_spacings_m"], 3), "axle_loads_n": _round(v["axle_loads_n"]),
             "axle_load_interval_n": _round(v["axle_load_interval_n"]), "group_loads_n": _round(v["group_loads_n"]),
+            "group_load_interval_n": _round(v.get("group_load_interval_n")), "group_sizes": v.get("group_sizes"),
             "gross_weight_n": _round(v["gross_weight_n"]),
             "gross_weight_interval_n": _round(v["gross_weight_interval_n"]), "kind": v["kind"],
             "event": int(v["event"]), "residual_percent": _round(v["residual_percent"], 3),

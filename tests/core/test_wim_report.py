@@ -14,6 +14,7 @@ def _vehicle(arrival, lane, gross_kn, groups, sizes, event=0, warnings=()):
             "axle_spacings_m": [3.5] + [1.3] * (len(axles) - 2) if len(axles) > 1 else [],
             "axle_loads_n": [a * 1e3 for a in axles], "axle_load_interval_n": [[a * 990, a * 1010] for a in axles],
             "group_loads_n": [g * 1e3 for g in groups], "group_sizes": list(sizes), "gross_weight_n": gross_kn * 1e3,
+            "group_load_interval_n": [[g * 980, g * 1020] for g in groups],
             "gross_weight_interval_n": [gross_kn * 980, gross_kn * 1020], "kind": "truck", "event": event,
             "residual_percent": 3.0, "warnings": list(warnings)}
 
@@ -68,3 +69,5 @@ def test_outputs_written(result, tmp_path):
             "residual_percent", "warnings"}
     assert keys <= set(doc["vehicles"][0])
     assert doc["vehicles"][1]["gross_weight_interval_n"] == [421400.0, 438600.0]
+    assert doc["vehicles"][1]["group_load_interval_n"][2] == [235200.0, 244800.0]
+    assert doc["vehicles"][1]["group_sizes"] == [1, 2, 3]
