@@ -16,6 +16,7 @@ record kept, as documented) instead of deleting it, so the job is rightly still 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -76,5 +77,9 @@ def test_every_operation_conforms_to_its_openapi_schema(fuzz_server, tmp_path):
         capture_output=True, text=True, timeout=1200, cwd=tmp_path)
     summary = proc.stdout[-6000:]
     assert proc.returncode == 0, summary
-    assert "Server error" not in proc.stdout and "500" not in proc.stdout.split("SUMMARY")[-1]
+    # A 5xx shows as a "Server error" failure and as "[5xx] curl ..." lines under it; plain digits
+    # elsewhere are not one (the report's file name carries a timestamp such as 20261218T135007Z).
+    assert "Server error" not in proc.stdout, summary
+    status_5xx = [line for line in proc.stdout.splitlines() if re.search(r"\[5\d\d\]", line)]
+    assert not status_5xx, status_5xx
     assert "15 selected" in proc.stdout or "selected / " in proc.stdout
