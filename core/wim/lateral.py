@@ -38,6 +38,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import cho_factor, cho_solve
 from scipy.ndimage import uniform_filter1d
 from scipy.optimize import minimize_scalar
 
@@ -256,7 +257,10 @@ class _StaticFit:
         self.step = max(1, self.width // 4)
         self.b = self.smooth(records).ravel()
         self.n_out, self.n_s = -(-records.shape[0] // self.step), records.shape[1]
-        self.cache: dict[tuple[int, float], np.ndarray] = {}
+        self.btb = float(self.b @ self.b)
+        self.cache: dict[tuple[int, float], tuple[int, np.ndarray]] = {}
+        self.gram: dict[tuple, np.ndarray] = {}
+        self.rhs: dict[tuple, np.ndarray] = {}
         # each vehicle's columns are zero but while it is on the span: only that band (and the
         # smoothing's reach either side, from a multiple of the step) is computed
         self.bands, self.positions, self.located, self.bases = [], [], [], []
@@ -289,7 +293,9 @@ class _StaticFit:
     def smooth(self, samples: np.ndarray) -> np.ndarray:
         return period_average(samples, self.width)[::self.step]
 
-    def block(self, k: int, y: float) -> np.ndarray:
+    def block(self, k: int, y: float) -> tuple[int, np.ndarray]:
+        """Vehicle ``k``'s smoothed columns at ``y``, compactly: (first row, rows) of the full
+        (n_out·n_s, n_c) block, which is zero outside those rows (rows time-major)."""
         key = (k, round(float(y), 9))
         if key not in self.cache:
             cols = self.tables.columns(self.positions[k], float(y), self.track, self.located[k])  # (n_s, n_t, n_a)
@@ -298,17 +304,61 @@ class _StaticFit:
             cols = np.concatenate(parts, axis=2)
             n_c = cols.shape[2]
             smooth = self.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_c)).reshape(-1, n_s, n_c)
-            out = np.zeros((self.n_out, n_s, n_c))
             first = self.bands[k][0] // self.step
-            out[first:first + smooth.shape[0]] = smooth
-            self.cache[key] = out.reshape(-1, n_c)
+            smooth = smooth[:max(0, self.n_out - first)]
+            self.cache[key] = (first * n_s, np.ascontiguousarray(smooth.reshape(-1, n_c)))
         return self.cache[key]
 
+    def _cross(self, a: tuple, b: tuple) -> np.ndarray:
+        """``A_a^T A_b`` of two cached blocks (keys of :attr:`cache`), over their common rows."""
+        key = (a, b)
+        if key not in self.gram:
+            (lo_a, ra), (lo_b, rb) = self.cache[a], self.cache[b]
+            lo, hi = max(lo_a, lo_b), min(lo_a + ra.shape[0], lo_b + rb.shape[0])
+            self.gram[key] = (ra[lo - lo_a:hi - lo_a].T @ rb[lo - lo_b:hi - lo_b] if hi > lo
+                              else np.zeros((ra.shape[1], rb.shape[1])))
+        return self.gram[key]
+
+    def _rhs(self, a: tuple) -> np.ndarray:
+        if a not in self.rhs:
+            lo, rows = self.cache[a]
+            self.rhs[a] = rows.T @ self.b[lo:lo + rows.shape[0]]
+        return self.rhs[a]
+
     def solve(self, ys) -> tuple[np.ndarray, float]:
-        A = np.hstack([self.block(k, y) for k, y in enumerate(ys)])
-        loads, *_ = np.linalg.lstsq(A, self.b, rcond=None)
-        r = A @ loads - self.b
-        return loads, float(r @ r)
+        """Least-squares coefficients at lateral positions ``ys`` and the residual sum of squares.
+
+        By the normal equations assembled from cached products of the vehicles' blocks (a search
+        over one vehicle's y leaves the others' products as they were), solved by Cholesky with a
+        ridge of 1e-12 of the mean diagonal; the matrix is small (a few columns per axle).
+        Should it not be positive definite, the full least-squares problem is solved instead."""
+        keys = []
+        for k, y in enumerate(ys):
+            self.block(k, y)
+            keys.append((k, round(float(y), 9)))
+        rhs = [self._rhs(a) for a in keys]
+        edges = np.concatenate([[0], np.cumsum([r.size for r in rhs])])
+        G = np.empty((edges[-1], edges[-1]))
+        for i, a in enumerate(keys):
+            for j in range(i, len(keys)):
+                cross = self._cross(a, keys[j])
+                G[edges[i]:edges[i + 1], edges[j]:edges[j + 1]] = cross
+                G[edges[j]:edges[j + 1], edges[i]:edges[i + 1]] = cross.T
+        rhs = np.concatenate(rhs)
+        G[np.diag_indices_from(G)] += 1e-12 * max(float(np.trace(G)) / max(G.shape[0], 1), 1e-300)
+        try:
+            loads = cho_solve(cho_factor(G, check_finite=False), rhs, check_finite=False)
+            return loads, max(self.btb - float(loads @ rhs), 0.0)
+        except np.linalg.LinAlgError:
+            A = np.zeros((self.b.size, rhs.size))
+            c = 0
+            for a in keys:
+                lo, rows = self.cache[a]
+                A[lo:lo + rows.shape[0], c:c + rows.shape[1]] = rows
+                c += rows.shape[1]
+            loads, *_ = np.linalg.lstsq(A, self.b, rcond=None)
+            r = A @ loads - self.b
+            return loads, float(r @ r)
 
     def axle_loads(self, coefficients: np.ndarray) -> list[np.ndarray]:
         """Each vehicle's axle loads: the mean of each axle's load history while it is on the span."""

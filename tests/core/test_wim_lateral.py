@@ -18,7 +18,7 @@ from core.vehicles.roughness import RoughnessSpec, roughness_coefficient
 from core.vehicles.traffic import draw_trucks
 from core.wim.events import find_vehicles
 from core.wim.installation import default_installation
-from core.wim.lateral import fit_lateral, lane_bands, quasi_static, response_tables
+from core.wim.lateral import _StaticFit, fit_lateral, lane_bands, quasi_static, response_tables
 
 
 #: ``test_wim_events.py``'s module namespace, where the test records are built.
@@ -80,6 +80,33 @@ def test_fit_lateral_recovers_synthetic_positions(installation, model):
     assert fit.lateral_position_m == pytest.approx([2.27, 5.64], abs=0.01)
     for got, want in zip(fit.axle_loads_n, loads):
         assert got == pytest.approx(want, rel=0.02)
+
+
+def test_static_fit_normal_equations_match_full_least_squares(installation, model):
+    """The lateral fit's solve (normal equations assembled from cached products of each vehicle's
+    band of rows) gives the coefficients and residual of the full least-squares problem, for two
+    vehicles whose bands overlap in part and a third alone, on noisy records."""
+    gauges = [installation.station(n) for n in installation.weigh_stations]
+    tables = response_tables(model, gauges, "strain")
+    time = np.arange(0.0, 6.0, 0.002)
+    trucks = draw_trucks(3, seed=5)
+    positions = [(time - t0)[:, None] * t.speed_m_s - np.concatenate([[0.0], np.cumsum(t.spacings_m)])[None, :]
+                 for t, t0 in zip(trucks, (0.2, 0.6, 3.5))]
+    rng = np.random.default_rng(0)
+    recs = rng.normal(0.0, 1e-6, (time.size, len(gauges)))
+    fit = _StaticFit(recs, tables, positions, 1.8, 60, 500)
+    ys = [2.1, 5.7, 3.3]
+    coef, rss = fit.solve(ys)
+    A = np.zeros((fit.b.size, coef.size))
+    c = 0
+    for k, y in enumerate(ys):
+        lo, rows = fit.block(k, y)
+        A[lo:lo + rows.shape[0], c:c + rows.shape[1]] = rows
+        c += rows.shape[1]
+    want, *_ = np.linalg.lstsq(A, fit.b, rcond=None)
+    assert coef == pytest.approx(want, rel=1e-6, abs=1e-9 * np.abs(want).max())
+    r = A @ want - fit.b
+    assert rss == pytest.approx(float(r @ r), rel=1e-8)
 
 
 def test_response_tables_interpolate_the_influence_surfaces(installation, model):
