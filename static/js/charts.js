@@ -1,11 +1,17 @@
 // Plotly charts: forces per axle, station responses, influence surfaces. Plotly is the global
-// window.Plotly loaded from /vendor/plotly.min.js (served by the app; no CDN).
+// window.Plotly loaded from /vendor/plotly.min.js (served by the app; no CDN). Every chart of the page is
+// drawn by react() below: one toolbar for all (no cloud "Share", no logo), and export buttons (export.js).
+import {ensureExportBar, NOTE} from "./export.js";
 
 const COLORS = {true: "#1d3f7a", identified: "#e0660f", static: "#6b7280", weight: "#16803c",
                 measured: "#6b7280", reconstructed: "#e0660f", residual: "#b91c1c"};
-const CONFIG = {responsive: true, displaylogo: false,
-                modeBarButtonsToRemove: ["select2d", "lasso2d", "autoScale2d"],
-                toImageButtonOptions: {format: "png", scale: 2}};
+/** The one Plotly config of every chart: nothing leaves the page (no "Share chart" to a cloud service, no
+ * "Edit in Chart Studio", no logo link); the toolbar's own image button is replaced by the export buttons
+ * beside each chart, whose images leave the on-screen notes out. */
+export const CONFIG = Object.freeze({
+  responsive: true, displaylogo: false, showSendToCloud: false, showEditInChartStudio: false, showLink: false,
+  modeBarButtonsToRemove: ["select2d", "lasso2d", "autoScale2d", "toImage", "sendDataToCloud", "editInChartStudio"],
+});
 
 function plotly() {
   if (!window.Plotly) throw new Error("Plotly did not load (/vendor/plotly.min.js)");
@@ -36,12 +42,6 @@ export const baseLayout = (extra) => {
 
 const toKn = (values) => values.map((v) => (v === null || v === undefined ? null : v / 1000));
 
-/** Export a chart as an image file (SVG or PNG), named after what it shows. */
-export function exportChart(div, format, filename) {
-  return plotly().downloadImage(div, {format, filename, width: div.clientWidth || 900, height: div.clientHeight || 340,
-                                      scale: format === "png" ? 2 : 1});
-}
-
 /** The vertical time cursor on a chart: at `x` in the chart's own x units (null removes it). */
 export function setChartCursor(div, x) {
   if (!div || !div.layout || !window.Plotly) return;
@@ -55,7 +55,10 @@ export function setChartCursor(div, x) {
 
 export function react(div, traces, layout) {
   div._baseShapes = layout.shapes || [];
-  return plotly().react(div, traces, layout, CONFIG);
+  return plotly().react(div, traces, layout, {...CONFIG}).then((gd) => {
+    ensureExportBar(div);
+    return gd;
+  });
 }
 
 /** Index of the first step at which `test(x)` holds, or -1. */
@@ -65,10 +68,19 @@ const lastIndex = (xs, test) => {
   return -1;
 };
 
-/** The y-range (kN) that keeps the true force and the static load readable: a spike elsewhere is cut off. */
+/** The value at fraction q of sorted numbers. */
+const quantile = (sorted, q) => sorted[Math.min(sorted.length - 1, Math.max(0, Math.round(q * (sorted.length - 1))))];
+
+/** The y-range (kN) that keeps the true force and the static load readable: a spike elsewhere is cut off.
+ * With no truth (measured records), the identified force's own 2nd to 98th percentiles set it. */
 export function readableRange(axle) {
   const vals = (axle.true_force || []).filter((v) => v !== null).map((v) => v / 1000);
   if (typeof axle.static_load === "number") vals.push(axle.static_load / 1000);
+  if (!vals.length && Array.isArray(axle.identified_force)) {
+    const ident = axle.identified_force.filter((v) => v !== null && Number.isFinite(v)).map((v) => v / 1000)
+      .sort((a, b) => a - b);
+    if (ident.length) vals.push(quantile(ident, 0.02), quantile(ident, 0.98));
+  }
   if (typeof axle.static_weight === "number") vals.push(axle.static_weight / 1000);
   if (!vals.length) return null;
   const lo = Math.min(...vals);
@@ -146,7 +158,7 @@ export function drawForceChart(div, axle, time, axis, span, {fullRange = false, 
     const out = axle.identified_force.filter((v) => v !== null && (v / 1000 < range[0] || v / 1000 > range[1])).length;
     if (out) {
       annotations.push({xref: "paper", yref: "paper", x: 0, y: 0, xanchor: "left", yanchor: "bottom", showarrow: false,
-                        text: `${out} identified value(s) beyond this range: “full range” shows them`,
+                        name: NOTE, text: `${out} identified value(s) beyond this range: “full range” shows them`,
                         font: {size: 10, color: COLORS.identified}});
     }
   }

@@ -3,6 +3,7 @@
 import {api} from "./api.js";
 import {drawCompareChart, purge} from "./charts.js";
 import {canonical} from "./case-form.js";
+import {runCaption, runLabel} from "./labels.js";
 import {fmt, h} from "./util.js";
 
 const LETTERS = "ABCDEFGHIJKLMNOPQRSTUVWXYZ";
@@ -17,7 +18,7 @@ function leaves(obj, prefix = "", out = new Map()) {
   return out;
 }
 
-const show = (v) => (v === undefined ? "—" : Array.isArray(v) ? v.join(", ") : v === null ? "null" : String(v));
+const show = (v) => (v === undefined ? "—" : Array.isArray(v) ? v.join(", ") : v === null ? "none" : String(v));
 
 export class CompareView {
   constructor(root) {
@@ -62,7 +63,10 @@ export class CompareView {
       return;
     }
     if (token !== this.token) return;
-    runs.forEach((r, i) => { r.letter = LETTERS[i % LETTERS.length]; });
+    runs.forEach((r, i) => {
+      r.letter = LETTERS[i % LETTERS.length];
+      r.label = runLabel(r.result, r.job);
+    });
     this.render(runs);
   }
 
@@ -79,7 +83,7 @@ export class CompareView {
       const first = runs.find((r) => r.result.axles?.[a])?.result.axles[a];
       charts.push(h("figure", {class: "chart"},
         h("figcaption", {}, `Vehicle ${first.vehicle + 1} · axle ${first.axle + 1}: identified force of each run and the true force (kN)`),
-        h("div", {class: "plot", testid: `compare-chart-${a}`, role: "img",
+        h("div", {class: "plot", testid: `compare-chart-${a}`, role: "img", "data-export-name": `compare-axle-${a + 1}`,
                   "aria-label": `Axle ${a + 1}: ${runs.map((r) => `${r.letter} error ${fmt(r.result.axles?.[a]?.error_percent)} %`).join(", ")}`})));
     }
     this.root.replaceChildren(
@@ -89,8 +93,11 @@ export class CompareView {
       this.table(runs),
       h("div", {class: "charts"}, charts));
     for (let a = 0; a < nAxles; a++) {
-      drawCompareChart(this.root.querySelector(`[data-testid="compare-chart-${a}"]`), runs.map((r) => ({
-        name: `${r.letter}: ${r.result.identification?.method ?? "no identification"} (${r.id.slice(0, 8)})`,
+      const div = this.root.querySelector(`[data-testid="compare-chart-${a}"]`);
+      div.exportLabel = runs.map((r) => `${r.letter}: ${r.label.text}`).join("\n");
+      div.exportCaption = () => runs.map((r) => `${r.letter}: ${runCaption(r.result, r.job)}`).join("\n");
+      drawCompareChart(div, runs.map((r) => ({
+        name: `${r.letter}: ${r.result.identification?.method ?? "no identification"}, ${r.label.setting} (${r.id.slice(0, 8)})`,
         axle: r.result.axles?.[a], time: r.result.time, caseKey: canonical({...r.case, identification: null}),
       })));
     }
@@ -111,6 +118,8 @@ export class CompareView {
     for (const p of [...new Set([...key.filter((p) => paths.includes(p)), ...diffPaths])]) {
       row(p, cases.map((m) => show(m.get(p))), {diff: differs(p), testid: "compare-setting"});
     }
+    row("setting", runs.map((r) => r.label.text), {diff: new Set(runs.map((r) => r.label.text)).size > 1,
+                                                   testid: "compare-label"});
     row("λ used", runs.map((r) => {
       const lam = r.result.identification?.regularization;
       return typeof lam === "number" ? lam.toExponential(2) : "—";

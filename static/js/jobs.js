@@ -1,5 +1,6 @@
 // Running a case (submit, poll, progress) and the panel of recent jobs.
 import {api, FINISHED} from "./api.js";
+import {caseSetting} from "./labels.js";
 import {formatTime, h} from "./util.js";
 
 const POLL_MS = 250;
@@ -103,7 +104,8 @@ export async function runJob(button, status, submit, what, onSubmitted) {
 /** Job kinds the page has a view for (the others open as their JSON result). */
 const VIEWED = ["simulate", "identify", "sweep", "table2", "calibrate", "study", "stream", "wim"];
 
-/** A one-line description of what a job ran: its vehicles, method, inertia, noise, response and error. */
+/** A one-line description of what a job ran: its vehicles, method, setting (idealised, field-realistic or measured
+ * records), inertia, noise, response and error. */
 export function describeJob(job, params) {
   if (job.kind === "table2") return `table2 · ${params?.seeds?.length ?? "?"} seed(s)`;
   if (job.kind === "study") {
@@ -118,8 +120,9 @@ export function describeJob(job, params) {
   const parts = [job.kind, vehicles];
   const id = c.identification;
   if (id) {
-    parts.push(id.method, `inertia ${id.inertia}`, `noise ${Math.round((id.noise?.level ?? 0) * 1000) / 10} %`,
-               `${id.response} @ ${(id.stations || []).join(",")}`);
+    parts.push(id.method, caseSetting(job.kind, c), `inertia ${id.inertia ?? "full"}`,
+               job.kind === "identify" ? null : `noise ${Math.round((id.noise?.level ?? 0) * 1000) / 10} %`,
+               `${id.response ?? "deflection"} @ ${(id.stations || []).join(",")}`);
   }
   if (job.kind === "sweep") parts.push(`over ${Object.keys(params.grid || {}).join(", ")}`);
   const err = job.summary?.axles?.[0]?.error_percent;

@@ -1,6 +1,7 @@
 // The results view: true vs identified forces per axle, the error table, station responses, downloads.
 import {caseResultUrl, resultUrl, token} from "./api.js";
-import {drawForceChart, drawLines, drawStationChart, exportChart, purge, QUANTITIES, setChartCursor} from "./charts.js";
+import {drawForceChart, drawLines, drawStationChart, purge, QUANTITIES, setChartCursor} from "./charts.js";
+import {hasReference, hasTruth, isMeasured, runCaption, runLabel} from "./labels.js";
 import {fmt, formatTime, h, tidy} from "./util.js";
 
 /** The span (m): the result's own bridge (results carry it), else the case that ran, else where the
@@ -52,20 +53,11 @@ async function tokenDownload(event) {
   setTimeout(() => URL.revokeObjectURL(url), 10_000);
 }
 
-/** A chart's export buttons (SVG and PNG). */
-function exportButtons(testid, filename) {
-  const button = (format) => h("button", {type: "button", class: "small ghost", testid: `export-${format}`,
-    "aria-label": `Download this chart as ${format.toUpperCase()}`,
-    onclick: (e) => exportChart(e.currentTarget.closest("figure").querySelector(".plot"), format, filename)},
-  format.toUpperCase());
-  return h("span", {class: "exports"}, button("svg"), button("png"));
-}
-
-/** A figure: caption, export buttons and the plot (with a text alternative). */
+/** A figure: caption and the plot (with a text alternative); its export buttons join the caption once drawn. */
 function figure(caption, testid, filename, alt) {
   return h("figure", {class: "chart"},
-    h("figcaption", {}, h("span", {}, caption), exportButtons(testid, filename)),
-    h("div", {class: "plot", testid, role: "img", "aria-label": alt || caption}));
+    h("figcaption", {}, h("span", {}, caption)),
+    h("div", {class: "plot", testid, role: "img", "aria-label": alt || caption, "data-export-name": filename}));
 }
 
 /** The step index nearest to time t (s) in a uniformly sampled time vector. */
@@ -113,12 +105,14 @@ export class ResultsView {
     this.caseFile = caseFile || null;
     this.sweepCase = sweepCase;
     this.span = inferSpan(result, caseFile);
+    this.measured = isMeasured(result, job);
+    this.label = runLabel(result, job);
     const names = Object.keys(result.stations || {});
     const identStations = result.identification?.stations || [];
     if (!this.station || !(this.station === "__all__" || names.includes(this.station))) {
       this.station = identStations.find((n) => names.includes(n)) || names[0] || null;
     }
-    this.root.replaceChildren(
+    this.root.replaceChildren(...[  // (a part with nothing to show is null: left out, never the word "null")
       this.header(job, result),
       this.identificationSummary(result),
       this.errorTable(result),
@@ -128,7 +122,13 @@ export class ResultsView {
       this.recordSection(result, views),
       this.stationSection(result, names),
       this.paperFigures(result, views),
-    );
+    ].filter(Boolean));
+    // Every chart's export says what the run was; its caption, when asked for, the run's settings.
+    const caption = runCaption(result, job) + (sweepCase ? ` · sweep case ${sweepCase.index}: ${describeValues(sweepCase.values)}` : "");
+    for (const div of this.root.querySelectorAll(".plot")) {
+      div.exportLabel = this.label.text;
+      div.exportCaption = () => `${div.getAttribute("aria-label")}. ${caption}`;
+    }
     this.drawForces();
     this.drawRecords();
     this.drawStations();
@@ -226,7 +226,9 @@ export class ResultsView {
         h("p", {class: "meta"},
           `${steps} steps${dt ? ` of ${fmt(dt * 1000, 3)} ms` : ""}`, deck,
           freqs ? ` · bridge frequencies ${freqs}${result.modes.frequencies_hz.length > 4 ? " …" : ""} Hz` : "",
-          job.finished ? ` · finished ${formatTime(job.finished)}` : "")),
+          job.finished ? ` · finished ${formatTime(job.finished)}` : ""),
+        h("p", {class: "meta run-label", testid: "run-label", "data-setting": this.label.setting},
+          h("strong", {}, this.label.setting), this.label.parts.length ? `: ${this.label.parts.join("; ")}` : "")),
       h("div", {class: "downloads"},
         h("a", {class: "button small", href: url("csv"), download: `${file}.csv`, testid: "download-csv", onclick: tokenDownload},
           "Download CSV"),
@@ -257,8 +259,16 @@ export class ResultsView {
     // Moses gives static weights: the inertia row belongs to the methods that follow the dynamic force.
     if (ident.method !== "moses") items.push(["Inertia", h("span", {testid: "ident-inertia-row"}, ident.inertia_source || ident.inertia), true]);
     // Which model and which axle paths the identification used, in words (the idealised setting says so).
-    if (ident.model?.label) items.push(["Model", h("span", {testid: "ident-model-label"}, ident.model.label), true]);
-    if (ident.kinematics?.label) {
+    const measured = this.measured;
+    if (measured) {
+      // Measured records: the model is the case's bridge and the paths the case's; nothing here was simulated.
+      const [model, paths] = this.label.parts;
+      items.push(["Records", h("span", {testid: "ident-records"}, "measured (uploaded): no truth to compare with; errors and "
+        + "COST 323 classes need a reference weight"), true]);
+      items.push(["Model", h("span", {testid: "ident-model-label"}, model), true]);
+      if (ident.kinematics?.source !== "detectors") items.push(["Axle paths", h("span", {testid: "ident-kinematics-label"}, paths), true]);
+    } else if (ident.model?.label) items.push(["Model", h("span", {testid: "ident-model-label"}, ident.model.label), true]);
+    if ((!measured || ident.kinematics?.source === "detectors") && ident.kinematics?.label) {
       const est = (ident.kinematics.vehicles || []).map((v, i) => `vehicle ${i + 1}: ${fmt(v.speed_m_s, 3)} m/s`
         + (typeof v.true_speed_m_s === "number" ? ` (true ${fmt(v.true_speed_m_s, 3)})` : "")
         + (Array.isArray(v.spacings_m) && v.spacings_m.length ? `, spacings ${v.spacings_m.map((x) => fmt(x, 3)).join(", ")} m`
@@ -278,9 +288,30 @@ export class ResultsView {
         warnings.map((w) => h("li", {}, w))) : null);
   }
 
+  /** Measured records without a reference weight: each axle's identified static weight, and no error or class. */
+  measuredAxleTable(axles) {
+    return h("div", {class: "table-wrap"},
+      h("table", {class: "data", testid: "error-table", "data-measured": "true"},
+        h("caption", {}, "Identified static weight per axle (measured records: no reference weight, so no error "
+          + "and no COST 323 class)"),
+        h("thead", {}, h("tr", {}, h("th", {}, "Axle"), h("th", {}, "Static weight (kN)"),
+          h("th", {}, "Identified force on the span (kN)"))),
+        h("tbody", {}, axles.map((a, i) => {
+          const on = (a.identified_force || []).filter((v) => v !== null);
+          const span = on.length ? `${fmt(Math.min(...on) / 1000)} to ${fmt(Math.max(...on) / 1000)}` : "—";
+          return h("tr", {testid: `error-row-${i}`},
+            h("th", {scope: "row"}, `Vehicle ${a.vehicle + 1} · axle ${a.axle + 1}`),
+            h("td", {class: "num", testid: "static-weight"}, typeof a.static_weight === "number" ? fmt(a.static_weight / 1000) : "—"),
+            h("td", {class: "num"}, span));
+        }))));
+  }
+
   errorTable(result) {
     const axles = result.axles || [];
-    const classOf = (a) => a.static_weight_cost323_class ?? (typeof a.static_weight === "number" ? "beyond D(25)" : "—");
+    if (this.measured && !axles.some(hasReference)) return this.measuredAxleTable(axles);
+    // A class needs a reference weight; with one, no class from core means beyond the widest, D(25).
+    const classOf = (a) => a.static_weight_cost323_class
+      ?? (hasReference(a) && typeof a.static_weight_error_percent === "number" ? "beyond D(25)" : "—");
     const rows = axles.map((a, i) => h("tr", {testid: `error-row-${i}`},
       h("th", {scope: "row"}, `Vehicle ${a.vehicle + 1} · axle ${a.axle + 1}`),
       h("td", {class: "num"}, fmt(a.static_load / 1000)),
@@ -310,6 +341,14 @@ export class ResultsView {
             + "“moses” and “crossing”.")
         : null;
     }
+    if (!vehicles.some((v) => typeof v.true_gross_weight === "number")) {
+      return h("div", {class: "table-wrap"},
+        h("table", {class: "data", testid: "gross-table", "data-measured": "true"},
+          h("caption", {}, "Gross vehicle weight, identified (no reference weight: no error, no COST 323 class)"),
+          h("thead", {}, h("tr", {}, h("th", {}, "Vehicle"), h("th", {}, "Identified (kN)"))),
+          h("tbody", {}, vehicles.map((v) => h("tr", {},
+            h("th", {scope: "row"}, `Vehicle ${v.vehicle + 1}`), h("td", {class: "num"}, fmt(v.gross_weight / 1000)))))));
+    }
     return h("div", {class: "table-wrap"},
       h("table", {class: "data", testid: "gross-table"},
         h("caption", {}, "Gross vehicle weight"),
@@ -321,7 +360,8 @@ export class ResultsView {
           h("td", {class: "num"}, fmt(v.gross_weight / 1000)),
           h("td", {class: "num"}, fmt(v.true_gross_weight / 1000)),
           h("td", {class: "num"}, fmt(v.error_percent)),
-          h("td", {class: "center", testid: "gross-class"}, v.cost323_class ?? "beyond D(25)"))))));
+          h("td", {class: "center", testid: "gross-class"},
+            v.cost323_class ?? (typeof v.error_percent === "number" ? "beyond D(25)" : "—")))))));
   }
 
   forceSection(result) {
@@ -335,16 +375,21 @@ export class ResultsView {
     const full = h("label", {class: "radio", for: "force-full-range"},
       h("input", {type: "checkbox", id: "force-full-range", testid: "force-full-range", checked: this.fullRange,
                   onchange: (e) => { this.fullRange = e.target.checked; this.drawForces(); this.setTime(this.cursorTime()); }}),
-      "full y-range (default: set by the true and static loads)");
+      this.measured && !(result.axles || []).some(hasReference)
+        ? "full y-range (default: the identified force's 2nd to 98th percentiles)"
+        : "full y-range (default: set by the true and static loads)");
+    const statics = (a) => (hasReference(a) ? `static ${fmt(a.static_load / 1000)} kN`
+      : typeof a.static_weight === "number" ? `identified static weight ${fmt(a.static_weight / 1000)} kN` : "no static load known");
     const charts = (result.axles || []).map((a, i) => figure(
-      `Vehicle ${a.vehicle + 1} · axle ${a.axle + 1}: force (kN), static ${fmt(a.static_load / 1000)} kN`,
+      `Vehicle ${a.vehicle + 1} · axle ${a.axle + 1}: force (kN), ${statics(a)} · ${this.label.setting}`,
       `force-chart-${i}`, `force-v${a.vehicle + 1}-a${a.axle + 1}`,
-      `Force on vehicle ${a.vehicle + 1}, axle ${a.axle + 1}: static ${fmt(a.static_load / 1000)} kN`
+      `Force on vehicle ${a.vehicle + 1}, axle ${a.axle + 1} (${this.label.setting}): ${statics(a)}`
         + (typeof a.error_percent === "number" ? `; identified with ${fmt(a.error_percent)} % error (trimmed ${fmt(a.error_percent_trimmed)} %)` : "")
         + (Array.isArray(a.true_force) ? `; true force from ${fmt(Math.min(...a.true_force) / 1000)} to ${fmt(Math.max(...a.true_force) / 1000)} kN` : "")));
     return h("section", {class: "block"},
       h("div", {class: "block-head"},
-        h("h3", {}, "Axle forces: true, identified and static (the paper's Figs. 6–13)"),
+        h("h3", {}, this.measured && !hasTruth(result) ? "Axle forces identified from the measured records"
+          : "Axle forces: true, identified and static (the paper's Figs. 6–13)"),
         h("fieldset", {class: "inline"}, h("legend", {}, "Plot against"),
           radio("position", "axle position x (m)"), radio("time", "time t (s)"), full)),
       h("div", {class: "charts"}, charts));
@@ -372,13 +417,13 @@ export class ResultsView {
     const recs = views?.records;
     if (!result.identification) return null;
     if (!recs) {
-      return h("p", {class: "field-hint", testid: "records-missing"}, this.job?.kind === "identify"
+      return h("p", {class: "field-hint", testid: "records-missing"}, this.measured
         ? "Measured data: the records the method was given are the station responses below."
         : "This result has no record views (it was run before they were kept).");
     }
     const unit = recs.response === "deflection" ? "mm" : "µε";
     const charts = Object.keys(recs.stations).map((name) => figure(
-      `${name}: the ${recs.response} record given to the method (${this.job?.kind === "identify" ? "as measured" : "with its noise"}), its reconstruction from the identified forces, and the residual (${unit})`,
+      `${name}: the ${recs.response} record given to the method (${this.measured ? "as measured" : "with its noise"}), its reconstruction from the identified forces, and the residual (${unit})`,
       `record-chart-${name}`, `record-${name}`,
       `Station ${name}: measured ${recs.response} given to the method, reconstructed from the identified forces, and the residual`));
     return h("section", {class: "block"},
@@ -398,7 +443,7 @@ export class ResultsView {
       if (!div) continue;
       div.dataset.cursorKind = "time";
       drawLines(div, this.result.time, [
-        {name: this.job?.kind === "identify" ? "given to the method (measured)" : "given to the method (noisy)",
+        {name: this.measured ? "given to the method (measured)" : "given to the method (noisy)",
          y: sc(r.measured), color: "#9ca3af", width: 1},
         r.reconstructed ? {name: "reconstructed", y: sc(r.reconstructed), color: "#e0660f", width: 1.4, dash: "dash"} : null,
         r.residual ? {name: "residual", y: sc(r.residual), color: "#b91c1c", width: 1, dash: "dot"} : null,
@@ -422,8 +467,11 @@ export class ResultsView {
           h("label", {for: "station-select"}, "Station"), stationSelect,
           h("label", {for: "quantity-select"}, "Quantity (unit)"), quantitySelect)),
       h("p", {class: "field-hint", testid: "station-note", hidden: true}),
-      figure("Clean station responses (as simulated)", "station-chart", "stations",
-             `Station responses against time: ${names.join(", ")}`));
+      this.measured
+        ? figure("Station records (as measured)", "station-chart", "stations",
+                 `Measured station records against time: ${names.join(", ")}`)
+        : figure(`Clean station responses (as simulated) · ${this.label.setting}`, "station-chart", "stations",
+                 `Station responses against time (${this.label.setting}): ${names.join(", ")}`));
   }
 
   drawStations() {
