@@ -120,14 +120,19 @@ class _RecordsFit:
         self.row_time = np.tile(self.time, self.n_s)
         self.tables, self.track, self.entry_column = tables, track_m, entry_column
         self._entry_x: dict[tuple[int, float, float], float] = {}
+        self._entry_line: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
         self.loads = np.zeros(0)
 
     def entry_x(self, lane: int, y: float, v: float) -> float:
         """x (m) of an axle when its entry feature peaks at the lane's axle station, at speed ``v``."""
         key = (lane, round(y, 2), round(v, 1))
         if key not in self._entry_x:
-            x = np.arange(-1.0, 3.0, 0.005)
-            h = self.tables.axle(x, y, self.track)[:, self.entry_column[lane]]
+            # the station's response along x at this y, once; the smoothing in x scales with v
+            line_key = key[:2]
+            if line_key not in self._entry_line:
+                x = np.arange(-1.0, 3.0, 0.005)
+                self._entry_line[line_key] = x, self.tables.axle(x, y, self.track)[:, self.entry_column[lane]]
+            x, h = self._entry_line[line_key]
             f = gaussian_filter1d(h, FEATURE_SMOOTH_S * v / 0.005, order=1)
             self._entry_x[key] = float(x[int(np.argmax(f))])
         return self._entry_x[key]
