@@ -134,3 +134,6 @@ class Problem:
     #: Pairs of neighbouring axles of one vehicle closer than GROUP_SPACING_M (tandem, tridem):
     #: strategies may assume they share their group's load.
     group_pairs: tuple = ()
+    #: The bridge's own (inertia, damping) response subtracted from the records, (n_t, n_s), physical
+    #: units; None when not known.
+    bridge_part: np.ndarray | None = None

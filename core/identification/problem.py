@@ -26,6 +26,7 @@ from ..responses.influence import influence_surface
 from ..vehicles.kinematics import AxlePath, on_span
 from ..responses.rows import damping_response, inertia_response
 from ..responses.stations import Station
+from .layout import modal_fit
 from .inputs import INERTIA, NOISE_MODELS, RESPONSES, IdentificationSettings, Measurements, NoiseSpec, Problem
 from .registry import REGULARIZATION_RULES, describe_strategies, get_strategy
 
@@ -124,6 +125,11 @@ def estimate_modal_acceleration(bridge: ModalModel, names: Sequence[str], meas: 
     ones; the records are therefore first low-passed (zero-phase 4th-order Butterworth) at the
     geometric mean of the k-th and (k+1)-th natural frequencies. On the paper's slab with three
     accelerometers this cuts the error of the inertia term at S5 from ~20 % to ~5 %.
+
+    The fit is :func:`~core.identification.layout.modal_fit`'s: plain least squares where the
+    accelerometers tell the modes apart, truncated SVD where they cannot (accelerometers on one line,
+    :data:`~core.identification.layout.FIT_CONDITION_LIMIT`), so it degrades instead of dividing the
+    records by round-off.
     """
     if not names:
         raise CaseError("identification.accelerometers", "inertia 'sensors' needs at least one accelerometer")
@@ -131,10 +137,8 @@ def estimate_modal_acceleration(bridge: ModalModel, names: Sequence[str], meas: 
     missing = [n for n in names if n not in by_name or n not in meas.accelerations]
     if missing:
         raise CaseError("identification.accelerometers", f"no acceleration channel for {missing}")
-    x = np.array([by_name[n].x_m for n in names])
-    y = np.array([by_name[n].y_m for n in names])
-    k = min(len(names), bridge.n_modes)
-    phi = bridge.shapes(x, y)[:, :k]  # (n_acc, k)
+    fit = modal_fit(bridge, [by_name[n] for n in names])
+    k = fit.n_modes
     acc = np.stack([meas.accelerations[n] for n in names], axis=1)  # (n_t, n_acc)
     if k < bridge.n_modes and acc.shape[0] > 30:
         fs = 1.0 / float(np.mean(np.diff(meas.time_s)))
@@ -143,9 +147,8 @@ def estimate_modal_acceleration(bridge: ModalModel, names: Sequence[str], meas: 
             from scipy.signal import butter, sosfiltfilt  # imported here: a heavy import few runs need
 
             acc = sosfiltfilt(butter(4, cutoff, fs=fs, output="sos"), acc, axis=0)
-    coef, *_ = np.linalg.lstsq(phi, acc.T, rcond=None)
     out = np.zeros((acc.shape[0], bridge.n_modes))
-    out[:, :k] = coef.T
+    out[:, :k] = fit.solve(acc)
     return out
 
 
@@ -193,9 +196,11 @@ def build_problem(bridge: ModalModel, stations: Sequence[Station], meas: Measure
             for s, surf in enumerate(surfaces):
                 H[on[:, a], s, a] += surf(xs, ys) / len(path.wheel_y_m)
     R = np.stack([np.asarray(meas.responses[st.name], dtype=float) for st in stations], axis=1)
-    R = R - _bridge_part(bridge, stations, meas, settings, damping, all_stations or stations)
+    part = _bridge_part(bridge, stations, meas, settings, damping, all_stations or stations)
+    R = R - part
     h_scale = float(np.max(np.abs(H))) or 1.0
-    return Problem(H=H / h_scale, R=R / h_scale, on=on, h_scale=h_scale, group_pairs=axle_group_pairs(paths))
+    return Problem(H=H / h_scale, R=R / h_scale, on=on, h_scale=h_scale, group_pairs=axle_group_pairs(paths),
+                   bridge_part=part)
 
 
 #: Axles of one vehicle closer than this (m) form a group (tandem, tridem), as B-WIM classifies them

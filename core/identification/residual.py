@@ -47,12 +47,16 @@ class Residual:
         The noise level the records show, ``σ_noise / rms(records) × 100``.
     per_station_percent : dict
         Station name → that station's relative residual (%).
+    inertia_percent : float or None
+        The bridge's own (inertia, damping) response that was subtracted from the records,
+        ``‖part‖ / ‖records‖ × 100``; None when not known.
     """
 
     relative_percent: float
     noise_ratio: float
     noise_percent: float
     per_station_percent: dict
+    inertia_percent: float | None = None
 
     @property
     def well_above_noise(self) -> bool:
@@ -91,16 +95,30 @@ def residual_of(problem, forces_n: np.ndarray, records: np.ndarray, names) -> Re
     noise = float(np.sqrt(np.mean(sigma**2)))
     ratio = float(np.sqrt(np.mean(rms_res**2)) / noise) if noise > 0 else float("inf")
     per_station = {str(n): float(100.0 * r / max(q, 1e-300)) for n, r, q in zip(names, rms_res, rms_rec)}
+    part = getattr(problem, "bridge_part", None)
+    inertia = None if part is None else float(100.0 * np.linalg.norm(part) / norm_rec)
     return Residual(relative_percent=float(100.0 * np.linalg.norm(resid) / norm_rec), noise_ratio=ratio,
                     noise_percent=float(100.0 * noise / max(float(np.sqrt(np.mean(rms_rec**2))), 1e-300)),
-                    per_station_percent=per_station)
+                    per_station_percent=per_station, inertia_percent=inertia)
 
 
-def residual_warning(res: Residual) -> str | None:
-    """A sentence for the result's warnings when the residual is well above the noise, else None."""
+def residual_warning(res: Residual, inertia: str = "none") -> str | None:
+    """A sentence for the result's warnings when the residual is well above the noise, else None.
+
+    With the inertia term estimated from accelerometers (``inertia="sensors"``) and at least as large
+    as the residual, the sentence says that the estimate can account for the residual by itself
+    (and that it dominates it when the estimated term exceeds the records).
+    """
     if not res.well_above_noise:
         return None
-    return (f"The records differ from the response the identified loads predict through the model by "
-            f"{res.relative_percent:.2g} % ({res.noise_ratio:.3g} × the noise level the records show): the bridge "
-            "model or the axle paths do not explain these records; calibrate the model with a known truck, or "
-            "check the stations, the influence model and the kinematics.")
+    head = (f"The records differ from the response the identified loads predict through the model by "
+            f"{res.relative_percent:.2g} % ({res.noise_ratio:.3g} × the noise level the records show)")
+    share = res.inertia_percent
+    if inertia == "sensors" and share is not None and share >= res.relative_percent:
+        verb = ("dominates the residual" if share > 100.0 else
+                "is larger than the residual and can account for it by itself")
+        return (f"{head}, and the inertia term estimated from the accelerometers, {share:.2g} % of the records, "
+                f"{verb}: check the accelerometer layout (how many, and whether they tell the modes apart) and "
+                "compare with inertia 'none'.")
+    return (f"{head}: the bridge model or the axle paths do not explain these records; calibrate the model with "
+            "a known truck, or check the stations, the influence model and the kinematics.")

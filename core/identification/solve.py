@@ -7,10 +7,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..bridge.base import ModalModel
+from ..errors import CaseError
 from ..vehicles.kinematics import AxlePath
 from ..responses.stations import Station
 from .conditioning import Conditioning, measure, warnings_for
 from .inputs import IdentificationSettings, Measurements
+from .layout import accelerometer_warning
 from .problem import build_problem, check_determined, check_settings, resolved_influence
 from .registry import Regularization, get_strategy
 from .residual import Residual, residual_of, residual_warning
@@ -130,12 +132,16 @@ def identify(bridge: ModalModel, stations: Sequence[Station], measurements: Meas
     def run(problem, s):
         try:
             return strategy.solve(problem, s)
-        except np.linalg.LinAlgError:
+        except np.linalg.LinAlgError as exc:
             # A singular system (e.g. two vehicles on top of each other): the conditioning check
-            # says which axles and stations; it raises for a singular problem.
+            # says which axles and stations; it raises for a singular problem. Otherwise the records
+            # themselves broke the solve (non-finite values, a subtracted part of absurd size): say so.
             warnings_for(measure(problem.H, problem.on), measurements.time_s, labels, settings.stations,
                          strategy.solves_each_step)
-            raise
+            raise CaseError("identification", f"method '{strategy.name}' could not solve these records ({exc}); "
+                            "the records net of the bridge's own part are "
+                            f"{'not finite' if not np.all(np.isfinite(problem.R)) else 'out of scale'}: check "
+                            "the records and, with inertia 'sensors', the accelerometers") from None
 
     built = {}
 
@@ -171,7 +177,10 @@ def identify(bridge: ModalModel, stations: Sequence[Station], measurements: Meas
     axles = [AxleIdentification(vehicle=p.vehicle, axle=p.axle, identified_force_n=solution.forces_n[:, a],
                                 static_weight_n=None if static is None else float(static[a]))
              for a, p in enumerate(paths)]
-    warning = residual_warning(res)
+    if settings.inertia == "sensors" and bridge.n_modes:
+        accel = accelerometer_warning(bridge, [by_name[n] for n in settings.accelerometers])
+        warnings = ([accel] if accel else []) + warnings
+    warning = residual_warning(res, settings.inertia)
     return IdentificationResult(axles=axles, method=strategy.name, regularization=solution.regularization,
                                 settings=settings, warnings=warnings + ([warning] if warning else []),
                                 conditioning=conditioning, residual=res, influence=name, influence_residuals=tried)
