@@ -296,24 +296,38 @@ def _cmd_calibrate(args) -> int:
 
 def _cmd_study(args) -> int:
     if args.what == "stream":
+        if args.setting not in ("realistic", "idealised"):
+            raise InputError(None, f"--setting: the stream study has 'realistic' or 'idealised', got {args.setting!r} "
+                                   "('field' is the accuracy study's realistic setting 2)")
+        if args.lateral is not None:
+            raise InputError(None, "--lateral: the stream study always estimates lateral positions from the records")
         from .cli_wim import study_stream
 
         return study_stream(args)
-    from core import study_csv, study_markdown
+    from dataclasses import replace
 
-    from .study import run_accuracy_study
+    from core import run_study, setting_from_case, study_csv, study_markdown
+    from core import study as accuracy_study
 
     case = None if args.case is None else load_case_file(args.case)
     if args.trucks < 2 or args.trucks > 10000:
         raise InputError(None, f"--trucks: must be 2..10000, got {args.trucks}")
+    if case is None:
+        setting = accuracy_study.named_setting(args.setting, args.lateral)
+    elif args.setting != "realistic":
+        raise InputError(None, f"--setting {args.setting}: a case file gives its own setting (bridge, model, noise)")
+    else:
+        setting = replace(setting_from_case(case.to_core()), lateral=args.lateral or "lane_centre")
     out_dir = Path(args.output)
     progress = _Progress(f"{args.trucks} trucks")
     try:
-        study = run_accuracy_study(case, args.trucks, args.seed, progress=progress)
+        study = run_study(setting, args.trucks, args.seed, progress=progress)
     finally:
         progress.close()
     out_dir.mkdir(parents=True, exist_ok=True)
-    command = f"axleload study accuracy {args.case or ''} --trucks {args.trucks} --seed {args.seed} -o {args.output}"
+    command = (f"axleload study accuracy {args.case or ''} --setting {args.setting}"
+               f"{'' if args.lateral is None else ' --lateral ' + args.lateral} --trucks {args.trucks} "
+               f"--seed {args.seed} -o {args.output}")
     command = " ".join(command.split())
     write_json_atomic(study, out_dir / "accuracy.json")
     from core import atomic_write
@@ -445,8 +459,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trucks", type=int, default=100, help="accuracy: number of trucks (default 100)")
     p.add_argument("--seed", type=int, default=1, help="seed of the truck population or traffic (default 1)")
     p.add_argument("--duration", type=float, default=600.0, help="stream: record length (s, default 600)")
-    p.add_argument("--setting", choices=["realistic", "idealised"], default="realistic",
-                   help="stream: the truth and model (default realistic: model error, calibrated)")
+    p.add_argument("--setting", choices=["realistic", "field", "idealised"], default="realistic",
+                   help="the truth and model (default realistic: model error, calibrated); accuracy also 'field', "
+                        "realistic setting 2 (partly fixed supports, a softened zone, the nominal pinned model, "
+                        "absolute sensor noise; docs/accuracy.md)")
+    p.add_argument("--lateral", choices=["lane_centre", "estimated", "true"], default=None,
+                   help="accuracy: the lateral position the identification is given: the lane's centre (default), "
+                        "the estimate from a line of strain gauges across the span (setting 'field'), or the "
+                        "truth, wander included (to compare with the idealised problem; refused by 'field')")
     p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md "
                                                          "(stream: stream_accuracy.json, stream_accuracy.md)")
     p.set_defaults(func=_cmd_study)

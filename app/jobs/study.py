@@ -46,5 +46,7 @@ def run_study_task(request_data: dict, out_dir: str | None, cache_dir: str | boo
     summary = {"cost323": {k: v.get("class") if isinstance(v, dict) else v for k, v in study["cost323"].items()},
                "moses_cost323": {k: v.get("class") if isinstance(v, dict) else v
                                  for k, v in study["moses"]["cost323"].items()},
-               "dynamic_error_percent": study["dynamic_error_percent"]}
+               "dynamic_error_percent": study["dynamic_error_percent"],
+               "dynamic_skill": {k: study["dynamic_skill"][k] for k in ("single_axle", "group_total")},
+               "lateral": study["setting"]["lateral"]}
     return hand_over(summary, files, out_dir)

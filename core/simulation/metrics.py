@@ -47,3 +47,24 @@ def cost323_class(error_pct: float, kind: str = "gross") -> str | None:
         if abs(error_pct) <= row[col]:
             return row[0]
     return None
+
+
+def constant_error_percent(static_load, true, mask) -> float:
+    """Eq. 28 of a constant equal to the true static load: ``Σ|P − F_true| / Σ|F_true| × 100`` over the
+    masked steps (the error of a static weigher that knew the static load exactly)."""
+    mask = np.asarray(mask, dtype=bool)
+    return error_percent(np.full(mask.shape, float(static_load)), true, mask)
+
+
+def dynamic_skill(identified, true, static_load, mask) -> float:
+    """``1 − E_identified / E_constant`` (eq. 28 both, over the masked steps): how much of the
+    dynamic part of the load the identification recovered beyond the true static load.
+
+    1: the true force exactly; 0: no better than the exact static load; negative: worse. NaN when
+    the true force is constant over the mask (E_constant = 0) or the mask is empty.
+    """
+    e_id = error_percent(identified, true, mask)
+    e_const = constant_error_percent(static_load, true, mask)
+    if not (np.isfinite(e_id) and np.isfinite(e_const)) or e_const <= 0.0:
+        return float("nan")
+    return float(1.0 - e_id / e_const)

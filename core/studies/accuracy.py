@@ -26,16 +26,20 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..field import cost323
 from ..bridge.cache import modal_model
 from ..bridge.perturb import ModelError
+from ..errors import CaseError
+from ..field import cost323
 from ..field.model import (CalibrationSpec, IdentificationModel, KinematicsSpec, build_model, calibrate,
     calibration_runs, model_label, simulated_paths, whole_bridge_motion_in_model)
 from ..identification import IdentificationSettings, identify, measurements_from_simulation
 from ..simulation.metrics import error_percent
-from ..vehicles.roughness import RoughnessSpec
 from ..simulation.solver import SolverSettings, simulate
-from ..vehicles.traffic import draw_trucks
+from ..vehicles.roughness import RoughnessSpec
+from ..vehicles.traffic import LANES_Y_M, draw_trucks
+from . import field_setting as fs
+from .field_setting import AbsoluteNoise
+from .skill import skill_summary, truck_skill
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +67,13 @@ class StudySetting:
         The setting in words.
     test_conditions, environment : str
         COST 323 conditions of the sample (default R2, I: a sample of the traffic flow, one bridge state).
+    lateral : {"lane_centre", "estimated", "true"}
+        The lateral position the identification's axle paths carry (:mod:`core.studies.field_setting`):
+        the lane's centre (default), the estimate from a line of strain gauges across the span, or the
+        truck's true position (the idealised problem only).
+    sensor_noise : AbsoluteNoise or None
+        Noise in absolute units with offsets and drift (then ``settings.noise`` must be zero); None: the
+        relative noise of ``settings.noise``.
     """
 
     bridge: object
@@ -75,6 +86,8 @@ class StudySetting:
     description: str = ""
     test_conditions: str = "R2"
     environment: str = "I"
+    lateral: str = "lane_centre"
+    sensor_noise: AbsoluteNoise | None = None
 
 
 def _static_from_dynamic(force: np.ndarray, x: np.ndarray, length_m: float, trim: float) -> float:
@@ -99,6 +112,7 @@ def _truck_errors(truck, res, ident, static_n: np.ndarray, length_m: float) -> d
         "axle_of_group_percent": [float(err[a]) for g in grouped for a in g],
         "axle_percent": err.tolist(),
         "dynamic_percent": [float(d) for d in dyn],
+        "dynamic_skill": truck_skill(truck, res, ident, length_m),
     }
 
 
@@ -145,6 +159,10 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
     """
     truth = modal_model(setting.bridge, cache_dir=cache_dir)
     settings = setting.settings
+    gauges = fs.check_lateral(setting.lateral, setting.stations, truth.bottom_fibre_m is not None)
+    noise_abs = setting.sensor_noise
+    if noise_abs is not None and settings.noise.level != 0.0:
+        raise CaseError("identification.noise", "give either relative noise or absolute sensor noise, not both")
     spec_model = setting.model
     model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth)
     calib = None
@@ -152,6 +170,8 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
         road = RoughnessSpec(phi0_m3=setting.roughness_m3, seed=seed + 10_000)
         runs = calibration_runs(truth, spec_model.calibration.vehicles, road, setting.stations, setting.solver,
                                 settings, setting.kinematics, spec_model.calibration.free_vibration_s)
+        if noise_abs is not None:
+            runs = fs.noisy_calibration_runs(runs, settings.response, noise_abs)
         calib = calibrate(model, spec_model.error, setting.stations, settings, runs)
         model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth, error=calib.error)
     trucks = draw_trucks(n_trucks, seed=seed)
@@ -164,11 +184,26 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
         noise_seed = None if settings.noise.seed is None else settings.noise.seed + 1 + i
         s_i = replace(settings, noise=replace(settings.noise, seed=noise_seed),
                       strain_formula=setting.solver.strain_formula)
-        meas = measurements_from_simulation(res, s_i)
         kin = setting.kinematics
         if kin is not None and kin.detectors is not None and kin.detectors.seed is not None:
             kin = replace(kin, detectors=replace(kin.detectors, seed=kin.detectors.seed + i))
         paths, estimates, _ = simulated_paths([veh], res.time_s, kin)
+        gauge_records = None
+        if noise_abs is None:
+            meas = measurements_from_simulation(res, s_i)
+            if gauges:
+                gauge_records = np.stack([res.stations[g.name].strain for g in gauges], axis=1)
+        else:
+            meas, gauge_records = fs.noisy_measurements(res, s_i, noise_abs, None if noise_abs.seed is None
+                                                        else noise_abs.seed + 1 + i, paths,
+                                                        tuple(g.name for g in gauges))
+        if setting.lateral == "lane_centre":
+            y_used = float(LANES_Y_M[truck.lane])
+        elif setting.lateral == "estimated":
+            y_used = fs.estimate_lateral(model, gauges, gauge_records, res.time_s, paths, truck.lane)
+        else:
+            y_used = float(truck.lateral_position_m)
+        paths = fs.with_lateral(paths, y_used)
         if settings.inertia == "full" and model is not truth:
             meas = whole_bridge_motion_in_model(truth, model, meas)
         best = identify(model, setting.stations, meas, paths, s_i)
@@ -182,7 +217,9 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
         row = {"truck": truck.to_dict(), "best": _truck_errors(truck, res, best, static_stage, L),
                "best_dynamic_mean": _truck_errors(truck, res, best, static_best, L),
                "moses": _truck_errors(truck, res, moses, static_moses, L),
-               "residual_percent": best.residual.relative_percent, "warnings": list(best.warnings)}
+               "residual_percent": best.residual.relative_percent, "warnings": list(best.warnings),
+               "lateral": {"true_m": float(truck.lateral_position_m), "used_m": y_used,
+                           "error_m": y_used - float(truck.lateral_position_m)}}
         if estimates is not None:
             row["speed_error_percent"] = 100.0 * (estimates[0].speed_m_s - veh.speed_at(estimates[0].t_ref_s)) \
                 / veh.speed_at(estimates[0].t_ref_s)
@@ -196,13 +233,17 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
                     else dataclasses.asdict(setting.kinematics.detectors),
                     "stations": list(settings.stations), "accelerometers": list(settings.accelerometers),
                     "inertia": settings.inertia, "method": settings.method,
-                    "noise": {"level": settings.noise.level, "model": settings.noise.model},
+                    "noise": ({"level": settings.noise.level, "model": settings.noise.model} if noise_abs is None
+                              else {"model": "absolute", **noise_abs.to_dict()}),
+                    "lateral": setting.lateral, "lateral_stations": [g.name for g in gauges],
                     "roughness_m3": setting.roughness_m3, "trucks": n_trucks, "seed": seed,
                     "test_conditions": setting.test_conditions, "environment": setting.environment,
                     "moses": "conventional B-WIM: constant axle loads by least squares, no inertia term, same records "
                              "and model"},
         "cost323": _classify(rows, "best", setting.test_conditions, setting.environment),
         "dynamic_error_percent": _dynamic_summary(rows, "best"),
+        "dynamic_skill": skill_summary(rows, "best"),
+        "lateral_error_m": fs.lateral_summary(rows),
         "moses": {"cost323": _classify(rows, "moses", setting.test_conditions, setting.environment),
                   "dynamic_error_percent": _dynamic_summary(rows, "moses")},
         "calibration": None if calib is None else calib.to_dict(),
@@ -266,12 +307,36 @@ def study_markdown(study: dict, command: str = "") -> str:
               f"Time-varying axle-force error (eq. 28, full crossing): best mean {db['mean']:.2f} % "
               f"(median {db['median']:.2f}, 95th percentile {db['p95']:.2f}); Moses mean {dm['mean']:.2f} %.",
               f"Identifications with a residual warning: {study['warnings_count']} of {s['trucks']}."]
+    lines += _skill_lines(study)
     if study.get("calibration"):
         c = study["calibration"]
         damping = "not seen" if c["damping_ratio"] is None else f"{100 * c['damping_ratio']:.2f} %"
         lines.append(f"Calibration: stiffness × {c['stiffness_factor']:.4f}, mass × {c['mass_factor']:.4f}, "
                      f"damping {damping}, residual {c['residual_percent']:.2f} %.")
     return "\n".join(lines) + "\n"
+
+
+def _skill_lines(study: dict) -> list[str]:
+    """The dynamic skill (best method) by single axle and group total, overall and by truck class, and the
+    lateral positions used."""
+    sk = study.get("dynamic_skill")
+    if not sk:
+        return []
+
+    def cell(b):
+        return "–" if not b["n"] else f"{b['mean']:.2f} / {b['median']:.2f} ({b['n']})"
+
+    out = ["", "Dynamic skill 1 − E_identified / E_constant (eq. 28; E_constant: a constant equal to the true static "
+           "load), best method, mean / median (n):", "",
+           "| trucks | single axles | group totals | every axle |", "|---|---|---|---|",
+           f"| all | {cell(sk['single_axle'])} | {cell(sk['group_total'])} | {cell(sk['axle'])} |"]
+    out += [f"| {c} | {cell(b['single_axle'])} | {cell(b['group_total'])} | {cell(b['axle'])} |"
+            for c, b in sk["by_class"].items()]
+    lat = study.get("lateral_error_m") or {}
+    if lat.get("n"):
+        out += ["", f"Lateral position given to the identification: {study['setting']['lateral'].replace('_', ' ')} "
+                f"(RMS error {lat['rms_error_m']:.3f} m, largest {lat['max_abs_error_m']:.3f} m)."]
+    return out
 
 
 def _class_text(row: dict) -> str:
@@ -294,7 +359,7 @@ def error_histogram(study: dict, key: str = "best", field_name: str = "gross_per
 
 
 def default_setting(bridge, stations, roughness_m3: float, noise_level: float = 0.02,
-                    calibration_vehicle=None, realistic: bool = True) -> StudySetting:
+                    calibration_vehicle=None, realistic: bool = True, lateral: str = "lane_centre") -> StudySetting:
     """The study's default: the realistic setting of docs/accuracy.md on the given bridge and stations."""
     from ..field.detectors import DetectorSpec
     from ..identification import NoiseSpec
@@ -309,7 +374,7 @@ def default_setting(bridge, stations, roughness_m3: float, noise_level: float = 
     kin = KinematicsSpec(source="detectors", detectors=DetectorSpec(positions_m=DETECTORS_M, resolution_s=0.001))
     return StudySetting(bridge=bridge, stations=tuple(stations), settings=settings, model=model, kinematics=kin,
                         roughness_m3=roughness_m3, description=REALISTIC_DESCRIPTION if realistic else
-                        "simulating model, detector kinematics")
+                        "simulating model, detector kinematics", lateral=lateral)
 
 
 #: The realistic setting's model error (docs/accuracy.md): the model's E is 0.95 of the bridge's, its
@@ -331,24 +396,93 @@ def calibration_truck(speed_m_s: float = 5.0, lateral_position_m: float = 2.0):
                             track_m=1.8, **DEFAULT_TRUCK)
 
 
-def baseline_setting(noise_level: float = 0.02, realistic: bool = True, calibrated: bool = True) -> StudySetting:
+def baseline_setting(noise_level: float = 0.02, realistic: bool = True, calibrated: bool = True,
+                     lateral: str = "lane_centre") -> StudySetting:
     """The study's default: the baseline preset's slab (3 % damping: the truth) and its four stations,
-    average road, in the realistic setting, calibrated with one crawl run of the calibration truck."""
+    average road, in the realistic setting, calibrated with one crawl run of the calibration truck;
+    lateral positions from the lanes' centres unless ``lateral`` says otherwise."""
     from ..cases import presets
-    from ..vehicles.roughness import roughness_coefficient
     from ..responses.stations import Station
+    from ..vehicles.roughness import roughness_coefficient
 
     truth = dataclasses.replace(presets.paper_slab(), damping_ratio=0.03)
     stations = tuple(Station(n, x, y) for n, (x, y) in presets.STATIONS.items())
     return default_setting(truth, stations, roughness_coefficient("average"), noise_level=noise_level,
-                           calibration_vehicle=calibration_truck() if calibrated else None, realistic=realistic)
+                           calibration_vehicle=calibration_truck() if calibrated else None, realistic=realistic,
+                           lateral=lateral)
+
+
+#: Realistic setting 2 ("field"): the true slab's edges at x = 0 and L are partly fixed by rotational
+#: springs of 5.371e7 N·m/rad per metre of edge: κ = k_r L / D = 4/3 with D = E h³ / (12 (1 − ν²)) of the
+#: slab, the beam formula's 20 % (:func:`~core.bridge.fe_beam.rotational_stiffness_for_moment_reduction`);
+#: on the plate they take 18.5 % off the mid-span strain at (6, 4) under an axle centred there
+#: (16.9 % in the slow lane) and 29 % off its deflection (docs/accuracy.md).
+FIELD_MOMENT_REDUCTION = 0.20
+#: ... and a softened zone (cracked concrete): D × 0.7 for 7 m ≤ x ≤ 9 m.
+FIELD_SOFTENED_ZONE = (7.0, 9.0, 0.7)
+#: The field setting's gauge line across mid-span (strain gauges, used for the lateral estimate only):
+#: with S2 (y = 2) and S5 (y = 4) seven gauges at x = 6 m, y = 1..7 m.
+FIELD_GAUGES = {"G1": (6.0, 1.0), "G3": (6.0, 3.0), "G5": (6.0, 5.0), "G6": (6.0, 6.0), "G7": (6.0, 7.0)}
+
+
+def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_noise: AbsoluteNoise | None = None
+                  ) -> StudySetting:
+    """Realistic setting 2 ("field", docs/accuracy.md): a true slab whose supports are partly fixed and
+    whose stiffness drops in a zone, identified through the nominal pinned slab (coarser, fewer modes),
+    lateral positions never the truth, absolute sensor noise with offsets and drift."""
+    from ..bridge.fe_beam import rotational_stiffness_for_moment_reduction
+    from ..bridge.restraint import SoftenedZone
+    from ..cases import presets
+    from ..field.detectors import DetectorSpec
+    from ..identification import NoiseSpec
+    from ..responses.stations import Station
+    from ..vehicles.roughness import roughness_coefficient
+
+    if lateral == "true":
+        raise CaseError("lateral", "the field setting never hands the identification the true lateral position: "
+                        "use 'lane_centre' or 'estimated'")
+    nominal = presets.paper_slab()
+    d = nominal.elastic_modulus_pa * nominal.thickness_m ** 3 / (12.0 * (1.0 - nominal.poisson_ratio ** 2))
+    k_r = rotational_stiffness_for_moment_reduction(FIELD_MOMENT_REDUCTION, d, nominal.length_m)
+    truth = dataclasses.replace(nominal, damping_ratio=0.03, support_rotational_stiffness=k_r,
+                                softened_zone=SoftenedZone(*FIELD_SOFTENED_ZONE))
+    model_spec = dataclasses.replace(presets.paper_slab(n_modes=10, nx=24, ny=16), damping_ratio=0.02)
+    stations = tuple(Station(n, x, y) for n, (x, y) in {**presets.STATIONS, **FIELD_GAUGES}.items())
+    names = tuple(presets.STATIONS)
+    settings = IdentificationSettings(stations=names, method="crossing", inertia="sensors",
+                                      accelerometers=names[:3], noise=NoiseSpec(level=0.0, seed=1))
+    calib = CalibrationSpec(vehicles=(calibration_truck(),)) if calibrated else None
+    model = IdentificationModel(bridge=model_spec, calibration=calib, source="the nominal pinned slab")
+    kin = KinematicsSpec(source="detectors", detectors=DetectorSpec(positions_m=DETECTORS_M, resolution_s=0.001))
+    noise = sensor_noise or AbsoluteNoise()
+    zone = FIELD_SOFTENED_ZONE
+    description = (f"true bridge: the baseline slab with 3 % damping, edges partly fixed (k_r = {k_r:.4g} N·m/rad per "
+                   f"m, the beam formula's {100 * FIELD_MOMENT_REDUCTION:g} % off the mid-span moment), D × {zone[2]:g} "
+                   f"for {zone[0]:g} ≤ x ≤ {zone[1]:g} m; model: the nominal pinned slab, damping 2 %, mesh 24×16, "
+                   f"10 modes; axle detectors at x = -7, -3.5, 1 m with 1 ms resolution; three accelerometers "
+                   f"(S1, S2, S4); {noise.describe()}; lateral position: {lateral.replace('_', ' ')}")
+    return StudySetting(bridge=truth, stations=stations, settings=settings, model=model, kinematics=kin,
+                        roughness_m3=roughness_coefficient("average"), description=description, lateral=lateral,
+                        sensor_noise=noise)
+
+
+#: The study's named settings (``axleload study accuracy --setting``).
+SETTINGS = ("realistic", "field", "idealised")
+
+
+def named_setting(name: str, lateral: str | None = None) -> StudySetting:
+    """The setting ``name`` of :data:`SETTINGS` with the default lateral option (lane centre) or ``lateral``."""
+    if name not in SETTINGS:
+        raise CaseError("setting", f"must be one of {SETTINGS}, got {name!r}")
+    lateral = lateral or "lane_centre"
+    if name == "field":
+        return field_setting(lateral=lateral)
+    return baseline_setting(realistic=name == "realistic", lateral=lateral)
 
 
 def setting_from_case(case) -> StudySetting:
     """A study setting from a core case: its bridge (the truth), stations, road class, identification
     settings, identification model (with its calibration runs) and kinematics; the vehicles are not used."""
-    from ..errors import CaseError
-
     if case.identification is None:
         raise CaseError("identification", "an accuracy study needs an 'identification' block")
     road = case.road

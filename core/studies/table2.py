@@ -32,7 +32,8 @@ from ..bridge.cache import modal_model
 from ..cases.case import identify_simulated
 from ..fileio import atomic_write, write_json_atomic
 from ..responses.influence import influence_surface
-from ..simulation.metrics import axle_errors
+from ..simulation.metrics import axle_errors, dynamic_skill
+from ..vehicles.kinematics import on_span
 from ..simulation.results import KINEMATICS_EXACT, MODEL_NOT_GIVEN
 from ..responses.rows import inertia_response
 from ..simulation.solver import simulate
@@ -148,10 +149,11 @@ def table2(seeds: Sequence[int] = DEFAULT_SEEDS, progress: Callable[[float], Non
         per_row: dict[tuple, dict[str, list]] = {}
         for index in (i for i, item in enumerate(items) if item[0] == name):
             errors, item_figures = outcomes[index]
-            for response, a, method, full, trimmed in errors:
+            for response, a, method, full, trimmed, skill in errors:
                 bucket = per_row.setdefault((response, a), {})
                 bucket.setdefault(method, []).append(full)
                 bucket.setdefault(method + "_trimmed", []).append(trimmed)
+                bucket.setdefault(method + "_skill", []).append(skill)
             if item_figures:
                 figures[name] = item_figures
         for (response, axle), vals in per_row.items():
@@ -165,10 +167,21 @@ def table2(seeds: Sequence[int] = DEFAULT_SEEDS, progress: Callable[[float], Non
                 "best_error_percent_trimmed": float(np.mean(vals[BEST_METHOD + "_trimmed"])),
                 "error_percent_per_seed": [float(v) for v in vals["paper"]],
                 "best_error_percent_per_seed": [float(v) for v in vals[BEST_METHOD]],
+                "dynamic_skill": _mean_finite(vals["paper_skill"]),
+                "best_dynamic_skill": _mean_finite(vals[BEST_METHOD + "_skill"]),
+                "best_dynamic_skill_per_seed": [None if not np.isfinite(v) else float(v)
+                                                for v in vals[BEST_METHOD + "_skill"]],
             })
     figures["_common"] = common_figures
     return {"rows": rows, "seeds": list(seeds), "runtime_s": time.perf_counter() - started,
             "figures": figures}
+
+
+def _mean_finite(values) -> float | None:
+    """The mean of the finite values (None when there is none: a constant true force has no skill)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else None
 
 
 def _parallel(workers: int | str, n_tasks: int) -> bool:
@@ -216,7 +229,8 @@ def _run_task(task) -> tuple[list, dict | None]:
     ``task`` is ``(items, first_seed, common)`` with ``items`` a list of ``(index, name, seed,
     case_dict)`` and ``common`` the index of the item whose simulation the common figures use (or
     None). Returns ``([(index, errors, figures), ...], common_figures)``: ``errors`` a list of
-    ``(response, axle, method, error %, trimmed error %)`` in the order they were computed, ``figures``
+    ``(response, axle, method, error %, trimmed error %, dynamic skill)`` in the order they were computed
+    (the skill :func:`~core.simulation.metrics.dynamic_skill` over the steps on the span), ``figures``
     the item's figure data (first seed only, else empty), ``common_figures`` those of
     :func:`_common_figures` (None unless ``common`` is given).
     """
@@ -238,7 +252,9 @@ def _run_task(task) -> tuple[list, dict | None]:
                 for a, ax in enumerate(sim.axles):
                     full, trimmed = axle_errors(ax.position_x_m, ident.axles[a].identified_force_n,
                                                 ax.true_force_n, bridge.length_m)
-                    errors.append((response, a, method, full, trimmed))
+                    skill = dynamic_skill(ident.axles[a].identified_force_n, ax.true_force_n, ax.static_load_n,
+                                          on_span(ax.position_x_m, bridge.length_m))
+                    errors.append((response, a, method, full, trimmed, skill))
                     if seed == first_seed:
                         fig = figs.setdefault(response, {"time": sim.time_s.tolist()})
                         fig[f"axle{a}_true"] = ax.true_force_n.tolist()
@@ -328,5 +344,13 @@ def table2_markdown(result: dict) -> str:
         lines.append(f"| {name} | {axle} | {fmt(d['paper_percent'])} | {fmt(d['error_percent'])} | "
                      f"{fmt(d['best_error_percent'])} | {fmt(s['paper_percent'])} | {fmt(s['error_percent'])} | "
                      f"{fmt(s['best_error_percent'])} |")
+    lines += ["", "Dynamic skill 1 − E / E_constant (eq. 28; E_constant: a constant equal to the true static load; "
+              "1 is the true force, 0 no better than the static load), mean over the seeds:", "",
+              "| Case | Axle | Deflection: paper's method | best | Strain: paper's method | best |",
+              "|---|---|---|---|---|---|"]
+    for name, axle in seen:
+        d, s = by[(name, axle, "deflection")], by[(name, axle, "strain")]
+        lines.append(f"| {name} | {axle} | {fmt(d.get('dynamic_skill'))} | {fmt(d.get('best_dynamic_skill'))} | "
+                     f"{fmt(s.get('dynamic_skill'))} | {fmt(s.get('best_dynamic_skill'))} |")
     lines += ["", f"Runtime: {result['runtime_s']:.2f} s.", ""]
     return "\n".join(lines)
