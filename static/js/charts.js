@@ -363,3 +363,20 @@ export function drawHistogram(div, series, {xTitle, yTitle = "count", height = 3
 export function purge(div) {
   if (window.Plotly && div) window.Plotly.purge(div);
 }
+
+/**
+ * Points of several series against a shared quantity: series [{name, x, y, color?, text?}] (a study's trucks,
+ * each method's error against speed, gross weight or configuration); categories side by side.
+ */
+export function drawScatter(div, series, {xTitle, yTitle, categorical = false, height = 340} = {}) {
+  const traces = series.map((sr, i) => ({
+    type: "scatter", mode: "markers", name: sr.name, x: sr.x, y: sr.y, text: sr.text,
+    marker: {color: sr.color || PALETTE[i % PALETTE.length], size: 7, opacity: 0.8},
+    hovertemplate: `%{text}<br>%{y:.2f} %<extra>${sr.name}</extra>`,
+  }));
+  return react(div, traces, baseLayout({
+    height, hovermode: "closest", ...(categorical && series.length > 1 ? {scattermode: "group", scattergap: 0.5} : {}),
+    xaxis: {title: {text: xTitle}, type: categorical ? "category" : "linear", zeroline: false, automargin: true},
+    yaxis: {title: {text: yTitle}, zeroline: true},
+  }));
+}

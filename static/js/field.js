@@ -4,6 +4,8 @@
 import {api} from "./api.js";
 import {drawHistogram, purge} from "./charts.js";
 import {RunStatus, runJob} from "./jobs.js";
+import {studyLabel} from "./labels.js";
+import {TruckTable} from "./study-trucks.js";
 import {fmt, h} from "./util.js";
 
 /** COST 323 criteria in the order of docs/accuracy.md, with the words the table shows. */
@@ -55,6 +57,29 @@ export function calibrationTable(c, testid = "calib-factors") {
     h("tbody", {}, ...calibrationRows(c).map(([name, value, what, key]) => h("tr", {"data-key": key},
       h("th", {scope: "row"}, name), h("td", {class: "num", testid: `${testid}-${key}`}, value),
       h("td", {class: "hint"}, what)))));
+}
+
+/** What the table's COST 323 terms mean (π0, δ_min, the test conditions and environment), for this study. */
+function cost323Terms(s) {
+  const conditions = {r1: "full repeatability (one vehicle, repeated passes)",
+                      r2: "extended repeatability (one vehicle, several speeds, loads or lateral positions)",
+                      R1: "limited reproducibility (a small fleet of test vehicles)",
+                      R2: "full reproducibility (vehicles taken from the traffic flow, as the study's trucks are)"};
+  const environments = {I: "environmental repeatability: one bridge state, within a day (the study's one model and temperature)",
+                        II: "limited environmental reproducibility: over several days of a week or season",
+                        III: "full environmental reproducibility: over a year"};
+  const item = (term, text) => [h("dt", {}, term), h("dd", {}, text)];
+  return h("details", {class: "terms", testid: "study-terms"},
+    h("summary", {}, "What π0, δ_min and the test conditions mean"),
+    h("dl", {class: "summary"},
+      item("π0", "the confidence a class must reach: the least share of single weighings whose error must lie within "
+        + "the class's tolerance ±δ, for this many weighings under these test conditions (COST 323; it grows with the "
+        + "sample, so a small study is judged leniently, and below 10 weighings not at all)."),
+      item("δ_min", "the smallest tolerance ±δ (%) that the sample's errors (their mean and spread, with Student's t for "
+        + "the sample's size) meet with confidence π0; the class is the narrowest one whose tolerance is at least δ_min."),
+      item(`${s.test_conditions}, environment ${s.environment}`,
+        `test conditions ${s.test_conditions}: ${conditions[s.test_conditions] || "as named by COST 323"}; environment `
+        + `${s.environment}: ${environments[s.environment] || "as named by COST 323"}.`)));
 }
 
 export class FieldPanel {
@@ -123,6 +148,10 @@ export class FieldPanel {
       body.case = this.formCase(this.studyStatus);
       if (!body.case) return;
     }
+    // The previous study's tables go: the progress above is what there is until this one finishes.
+    for (const div of this.studyView.querySelectorAll(".plot")) purge(div);
+    this.studyView.replaceChildren(h("p", {class: "hint", testid: "study-pending"},
+      `A study of ${trucks} trucks is running: its tables and plots appear here when it finishes.`));
     const done = await this.submit(this.studyButton, this.studyStatus, () => api.submitStudy(body), "study");
     if (done) await this.openStudy(done);
   }
@@ -220,7 +249,12 @@ export class FieldPanel {
     const head = (m) => ["n", "mean (%)", "std (%)", "π0 (%)", "δ_min (%)", "class"].map((t) => h("th", {"data-method": m}, t));
     const select = h("select", {testid: "study-hist-field", "aria-label": "Histogram of"},
       ...Object.entries(HISTOGRAMS).filter(([k]) => st.histograms?.[k]).map(([k, w]) => h("option", {value: k}, w)));
-    const chart = h("div", {class: "plot", testid: "study-histogram", role: "img",
+    const label = studyLabel(s);
+    const caption = `Study ${this.studyJob.id.slice(0, 8)}: ${s.trucks} trucks, seed ${s.seed}; ${s.description}; `
+      + `best: the ${s.method} method; Moses: static B-WIM; noise ${fmt(100 * s.noise.level, 1)} % (${s.noise.model}); `
+      + `road roughness ${s.roughness_m3} m³/cycle; COST 323 ${s.test_conditions}, environment ${s.environment}`;
+    const trucks = new TruckTable(st, {label: label.text, caption, jobId: this.studyJob.id});
+    const chart = h("div", {class: "plot", testid: "study-histogram", role: "img", "data-export-name": "study-histogram",
                             "aria-label": "Error histogram: the best method and Moses, over the trucks"});
     const outside = h("p", {class: "field-hint", testid: "study-hist-outside"});
     const draw = () => {
@@ -233,6 +267,8 @@ export class FieldPanel {
       outside.textContent = `Outside the bins: ${hist.best.outside} (best), ${hist.moses.outside} (Moses).`;
     };
     select.addEventListener("change", draw);
+    chart.exportLabel = label.text;
+    chart.exportCaption = () => caption;
     // Criteria weighed too few times for COST 323 have no class (core says how many were needed).
     const thin = CRITERIA.filter(([key]) => best[key].n && best[key].classified === false)
       .map(([key, words]) => `${words} (${best[key].not_classified})`);
@@ -240,11 +276,13 @@ export class FieldPanel {
     this.studyView.replaceChildren(...[
       h("p", {class: "meta", testid: "study-job"}, `Study ${this.studyJob.id.slice(0, 8)} · ${s.trucks} trucks, `
         + `seed ${s.seed} · COST 323 test conditions ${s.test_conditions}, environment ${s.environment}`),
+      h("p", {class: "meta run-label", testid: "study-label", "data-setting": label.setting},
+        h("strong", {}, label.setting), `: ${label.parts.join("; ")}`),
       h("div", {class: "field-hint", testid: "study-setting"},
         h("p", {}, `Setting: ${s.description}.`), h("p", {}, model),
         h("p", {}, `Kinematics: ${kinematicsText(s.kinematics)}. Stations ${s.stations.join(", ")}; inertia `
           + `${s.inertia}${s.accelerometers.length ? ` (accelerometers ${s.accelerometers.join(", ")})` : ""}; noise `
-          + `${fmt(100 * s.noise.level, 1)} % (${s.noise.model}); road roughness ${s.roughness_m3} m³.`),
+          + `${fmt(100 * s.noise.level, 1)} % (${s.noise.model}); road roughness Φ(n₀) ${s.roughness_m3} m³/cycle.`),
         h("p", {}, `Best: the ${s.method} method. Moses: ${s.moses}.`)),
       h("div", {class: "table-wrap"},
         h("table", {class: "data", testid: "study-table"},
@@ -257,6 +295,7 @@ export class FieldPanel {
             h("tr", {testid: "study-overall"}, h("th", {scope: "row"}, "overall class"),
               h("td", {colspan: 6, class: "class", testid: "overall-best"}, best.overall || "not classified"),
               h("td", {colspan: 6, class: "class", testid: "overall-moses"}, moses.overall || "not classified"))))),
+      cost323Terms(s),
       thin.length ? h("p", {class: "field-hint error", testid: "study-small-sample", role: "note"},
         `Not classified: too few weighings for COST 323 in ${thin.join(", ")}. Below that, the confidence `
         + "the specification asks for is too small to mean anything (at 3 weighings it is below 0 %, and every "
@@ -268,7 +307,8 @@ export class FieldPanel {
       st.calibration ? h("div", {testid: "study-calibration"},
         h("h3", {}, "The calibration the study ran first"), calibrationTable(st.calibration, "study-calib")) : null,
       h("div", {class: "controls"}, h("label", {}, "Error histogram of ", select)),
-      chart, outside].filter(Boolean));
+      chart, outside, trucks.element()].filter(Boolean));
     draw();
+    trucks.drawPlot();
   }
 }

@@ -92,3 +92,13 @@ export function runCaption(result, job = null) {
   return [id, `${ident.method} method`, `${ident.response} at ${(ident.stations || []).join(", ")}`, span, noise, lam,
           runLabel(result, job).text].filter(Boolean).join(" · ");
 }
+
+/** A study's setting in the same words: idealised, field-realistic or partly idealised, and its parts. */
+export function studyLabel(s) {
+  const simulating = !s.model || String(s.model).startsWith("simulating model");
+  const detectors = Boolean(s.kinematics && s.kinematics !== "exact");
+  const setting = settingOf([simulating, !detectors, s.inertia === "full"]);
+  const parts = [simulating ? "the simulating model (no model error)" : `model error: ${s.model}`,
+                 detectors ? "axle paths from detectors" : "exact axle paths", inertiaWords(s.inertia, s.accelerometers)];
+  return {setting, parts, text: `${setting}: ${parts.join("; ")}`};
+}

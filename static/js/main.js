@@ -13,6 +13,7 @@ import {ResultsView} from "./results.js";
 import {CaseSchema} from "./schema.js";
 import {SweepPanel} from "./sweep.js";
 import {TrafficPanel} from "./traffic.js";
+import {installHints} from "./hints.js";
 import {h} from "./util.js";
 
 const $ = (testid) => document.querySelector(`[data-testid="${testid}"]`);
@@ -372,6 +373,7 @@ function askForToken() {
 }
 
 async function init() {
+  installHints();
   window.addEventListener("axleload:unauthorized", askForToken);
   $("token-form").addEventListener("submit", (e) => {
     e.preventDefault();

@@ -6,7 +6,7 @@
 // (GET /api/models, via form.setModelFiles) and says in a live note whether the name it holds is one
 // of them, usable, or not on the server. Shown when the schema has these blocks.
 import {factorsText, originText} from "../models.js";
-import {getPath, h, uniqueId} from "../util.js";
+import {getPath, h, setPath, tidy, uniqueId} from "../util.js";
 import {field, labelledChoices} from "./fields.js";
 
 /** The model the identification uses, when it is not the simulating bridge (model error, calibration). */
@@ -84,16 +84,26 @@ export function updateModelFile(form) {
   note.classList.toggle("error", state === "missing" || state === "unusable");
 }
 
+/** Detector positions a case starts with (m): docs/accuracy.md's field layout (x = −7, −3.5 and 1 m, for
+ * vehicles starting at x = −10 m), moved back with the earliest front axle so every axle passes them. */
+export function defaultDetectors(c) {
+  const starts = (c?.vehicles || []).map((v) => v.start_position).filter((x) => typeof x === "number");
+  const s = Math.min(-10, ...starts);
+  return [s + 3, s + 6.5, s + 11].map((x) => Number(x.toFixed(3)));
+}
+
 /** Where the identification's axle paths come from: exact, or axle detectors. */
 export function renderKinematics(form, c) {
   const kp = (key) => `identification.kinematics.${key}`;
   const source = getPath(c, kp("source")) ?? form.schema?.defaultOf(kp("source"), c);
   return h("div", {class: "grid subgrid", testid: "ident-kinematics"},
     field(form, {path: kp("source"), text: "Axle paths from", options: labelledChoices(form, kp("source")),
-                 value: source, testid: "kinematics-source", wide: true, rerender: true}),
+                 value: source, testid: "kinematics-source", wide: true, action: "kinematics-source"}),
     source === "exact" ? null : [
       field(form, {path: kp("positions"), text: "Detector positions", unit: "m, comma-separated", kind: "list",
-                   testid: "kinematics-positions", wide: true}),
+                   testid: "kinematics-positions", wide: true,
+                   hint: `Choosing detectors fills in ${defaultDetectors(c).map(tidy).join(", ")} m (the accuracy study's `
+                     + "layout, ahead of the vehicles' start); every axle must pass at least two."}),
       field(form, {path: kp("resolution"), text: "Hit time resolution", unit: "s", testid: "kinematics-resolution"}),
       field(form, {path: kp("jitter"), text: "Timing jitter", unit: "s, std", testid: "kinematics-jitter"}),
       field(form, {path: kp("seed"), text: "Jitter seed", unit: "integer", kind: "int", testid: "kinematics-seed"})]);
@@ -101,6 +111,15 @@ export function renderKinematics(form, c) {
 
 // What an input's data-action does, for these inputs: handler(form, input, index).
 export const IDENT_FIELD_ACTIONS = {
+  "kinematics-source": (form, input) => {
+    const c = form.case;
+    setPath(c, "identification.kinematics.source", input.value);
+    const positions = getPath(c, "identification.kinematics.positions");
+    if (input.value === "detectors" && !(Array.isArray(positions) && positions.length)) {
+      setPath(c, "identification.kinematics.positions", defaultDetectors(c));
+    }
+    form.changed({rerender: true});
+  },
   "model-toggle": (form, input) => {
     if (input.checked) form.case.identification.model = {stiffness_factor: 1.0};
     else delete form.case.identification.model;

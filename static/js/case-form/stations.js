@@ -2,10 +2,25 @@
 // and a drag moves one) above a table of the stations (name, x, y, and two ticks: the records used for
 // the identification and the accelerometers for its "sensors" inertia). Renaming a station renames it
 // in the identification's lists, removing one takes it out of them, and the ticks keep the lists in
-// the case's station order. A new station is called P<n>, the first free n from the station count + 1.
+// the case's station order (and the row's accessible names follow the new name). A new station is called
+// P<n>, the first free n from the station count + 1, and lands on a free point of the deck.
 import {h, tidy} from "../util.js";
 import {deckExtent} from "./bridge.js";
 import {section} from "./fields.js";
+
+/** The accessible names of a station row's controls (by their test id's end), for station `name`. */
+const rowLabels = (name) => ({x: `x (m) of station ${name}`, y: `y (m) of station ${name}`,
+                              use: `Use for identification: station ${name}`, accel: `Accelerometer: station ${name}`,
+                              remove: `Remove station ${name}`});
+
+/** A point of the deck (m) with no station within 0.3 m: a 3 × 3 grid at quarters of the deck, centre first,
+ * then its offsets; the centre again once every point is taken. */
+export function freeSpot(stations, length, width) {
+  const points = [[0.5, 0.5], [0.25, 0.5], [0.75, 0.5], [0.5, 0.25], [0.5, 0.75], [0.25, 0.25], [0.75, 0.25],
+                  [0.25, 0.75], [0.75, 0.75]].map(([fx, fy]) => [Number((fx * length).toFixed(3)), Number((fy * width).toFixed(3))]);
+  const taken = ([x, y]) => stations.some((s) => Math.hypot((s.x ?? 0) - x, (s.y ?? 0) - y) < 0.3);
+  return points.find((p) => !taken(p)) || points[0];
+}
 
 /** Add a station at (x, y) m, named P<n>. */
 export function addStation(form, x, y) {
@@ -37,25 +52,26 @@ export function renderStations(form, c) {
   const rows = stations.map((s, i) => {
     const id = (what) => `st-${i}-${what}`;
     const cell = (control) => h("td", {}, control);
-    const num = (key, text) => {
+    const labels = rowLabels(s.name);
+    const num = (key) => {
       const input = h("input", {id: id(key), type: "number", step: "any", inputmode: "decimal",
                                 "data-path": `stations.${i}.${key}`, "data-kind": "number",
-                                "aria-label": `${text} of station ${s.name}`, testid: `station-${i}-${key}`});
+                                "aria-label": labels[key], testid: `station-${i}-${key}`});
       input.value = tidy(s[key] ?? "");
       return input;
     };
     const name = h("input", {type: "text", "data-action": "station-name", "data-index": i, id: id("name"),
                              "aria-label": `Name of station ${i + 1}`, testid: `station-${i}-name`});
     name.value = s.name ?? "";
-    const check = (action, set, what) => h("input", {
+    const check = (action, set, key) => h("input", {
       type: "checkbox", "data-action": action, "data-index": i, checked: set.has(s.name), disabled: !ident,
-      "aria-label": `${what}: station ${s.name}`, testid: `station-${i}-${action === "station-use" ? "use" : "accel"}`});
+      "aria-label": labels[key], testid: `station-${i}-${key}`});
     return h("tr", {"data-field-path": `stations.${i}`},
-      cell(name), cell(num("x", "x (m)")), cell(num("y", "y (m)")),
-      h("td", {class: "center"}, check("station-use", used, "Use for identification")),
-      h("td", {class: "center"}, check("station-accel", accel, "Accelerometer")),
+      cell(name), cell(num("x")), cell(num("y")),
+      h("td", {class: "center"}, check("station-use", used, "use")),
+      h("td", {class: "center"}, check("station-accel", accel, "accel")),
       h("td", {}, h("button", {type: "button", class: "small ghost", "data-action": "remove-station",
-                               "data-index": i, "aria-label": `Remove station ${s.name}`}, "✕")));
+                               "data-index": i, "aria-label": labels.remove, testid: `station-${i}-remove`}, "✕")));
   });
   const table = h("table", {class: "stations", testid: "stations-table"},
     h("thead", {}, h("tr", {},
@@ -84,6 +100,10 @@ export const STATION_ACTIONS = {
     const old = c.stations[index].name;
     const name = input.value;
     c.stations[index].name = name;
+    // The row is not redrawn (the name field keeps its focus): its controls' accessible names follow here.
+    for (const [key, text] of Object.entries(rowLabels(name))) {
+      input.closest("tr")?.querySelector(`[data-testid="station-${index}-${key}"]`)?.setAttribute("aria-label", text);
+    }
     const ident = c.identification;
     if (ident) {
       for (const key of ["stations", "accelerometers"]) {
@@ -115,7 +135,8 @@ function tickStation(form, input, index, key) {
 export const STATION_CLICKS = {
   "add-station": (form, button, index, event) => {
     const ext = deckExtent(form);
-    addStation(form, ext ? ext.length / 2 : 0, ext ? ext.width / 2 : 0);
+    const [x, y] = ext ? freeSpot(form.case.stations || [], ext.length, ext.width) : [0, 0];
+    addStation(form, x, y);
     event.preventDefault();
     return false;
   },
