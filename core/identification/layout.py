@@ -260,7 +260,7 @@ def accelerometer_warning(bridge, accelerometers: Sequence[Station], fit: ModalF
         hints.append(f"one more accelerometer at {at(x, y)} (condition number then {c:.2g})")
     if "move" in where:
         name, x, y, c = where["move"]
-        hints.append(f"{name} moved to {at(x, y)} ({c:.2g})")
+        hints.append(f"{name} moved to {at(x, y)} (condition number then {c:.2g})")
     if hints:
         text += " Separating them takes " + ", or ".join(hints) + "."
     return text
