@@ -299,8 +299,10 @@ def _cmd_study(args) -> int:
         if args.setting not in ("realistic", "idealised"):
             raise InputError(None, f"--setting: the stream study has 'realistic' or 'idealised', got {args.setting!r} "
                                    "('field' is the accuracy study's realistic setting 2)")
-        if args.lateral is not None:
-            raise InputError(None, "--lateral: the stream study always estimates lateral positions from the records")
+        if args.lateral is not None or args.calibration is not None:
+            raise InputError(None, f"--{'lateral' if args.lateral is not None else 'calibration'}: an option of the "
+                                   "accuracy study only (the stream study estimates lateral positions from the records "
+                                   "and calibrates as its setting says)")
         from .cli_wim import study_stream
 
         return study_stream(args)
@@ -313,11 +315,12 @@ def _cmd_study(args) -> int:
     if args.trucks < 2 or args.trucks > 10000:
         raise InputError(None, f"--trucks: must be 2..10000, got {args.trucks}")
     if case is None:
-        setting = accuracy_study.named_setting(args.setting, args.lateral)
+        setting = accuracy_study.named_setting(args.setting, args.lateral, args.calibration or "scale")
     elif args.setting != "realistic":
         raise InputError(None, f"--setting {args.setting}: a case file gives its own setting (bridge, model, noise)")
     else:
-        setting = replace(setting_from_case(case.to_core()), lateral=args.lateral or "lane_centre")
+        setting = replace(setting_from_case(case.to_core()), lateral=args.lateral or "lane_centre",
+                          update_support=args.calibration == "supports")
     out_dir = Path(args.output)
     progress = _Progress(f"{args.trucks} trucks")
     try:
@@ -326,7 +329,8 @@ def _cmd_study(args) -> int:
         progress.close()
     out_dir.mkdir(parents=True, exist_ok=True)
     command = (f"axleload study accuracy {args.case or ''} --setting {args.setting}"
-               f"{'' if args.lateral is None else ' --lateral ' + args.lateral} --trucks {args.trucks} "
+               f"{'' if args.lateral is None else ' --lateral ' + args.lateral}"
+               f"{'' if args.calibration is None else ' --calibration ' + args.calibration} --trucks {args.trucks} "
                f"--seed {args.seed} -o {args.output}")
     command = " ".join(command.split())
     write_json_atomic(study, out_dir / "accuracy.json")
@@ -467,6 +471,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="accuracy: the lateral position the identification is given: the lane's centre (default), "
                         "the estimate from a line of strain gauges across the span (setting 'field'), or the "
                         "truth, wander included (to compare with the idealised problem; refused by 'field')")
+    p.add_argument("--calibration", choices=["scale", "supports"], default=None,
+                   help="accuracy: calibrate the model's stiffness, mass and damping factors (default 'scale'), or "
+                        "first its supports' rotational stiffness by model updating ('supports', which corrects "
+                        "the shape of a partly fixed bridge), then those factors")
     p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md "
                                                          "(stream: stream_accuracy.json, stream_accuracy.md)")
     p.set_defaults(func=_cmd_study)

@@ -27,11 +27,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..bridge.cache import modal_model
-from ..bridge.perturb import ModelError
+from ..bridge.perturb import ModelError, perturbed_spec
 from ..errors import CaseError
 from ..field import cost323
 from ..field.model import (CalibrationSpec, IdentificationModel, KinematicsSpec, build_model, calibrate,
     calibration_runs, model_label, simulated_paths, whole_bridge_motion_in_model)
+from ..field.updating import update_support
 from ..identification import IdentificationSettings, identify, measurements_from_simulation
 from ..simulation.metrics import error_percent
 from ..simulation.solver import SolverSettings, simulate
@@ -39,6 +40,7 @@ from ..vehicles.roughness import RoughnessSpec
 from ..vehicles.traffic import LANES_Y_M, draw_trucks
 from . import field_setting as fs
 from .field_setting import AbsoluteNoise
+from .intervals import coverage_summary, static_intervals, truck_coverage
 from .skill import skill_summary, truck_skill
 
 log = logging.getLogger(__name__)
@@ -74,6 +76,12 @@ class StudySetting:
     sensor_noise : AbsoluteNoise or None
         Noise in absolute units with offsets and drift (then ``settings.noise`` must be zero); None: the
         relative noise of ``settings.noise``.
+    update_support : bool
+        Before the calibration, update the model's supports' rotational stiffness to the calibration runs
+        (:func:`core.field.updating.update_support`: a calibration that corrects shape).
+    model_uncertainty : float
+        Relative standard uncertainty of the model's scale added to the static weights' 95 % intervals
+        (:mod:`core.studies.intervals`).
     """
 
     bridge: object
@@ -88,6 +96,8 @@ class StudySetting:
     environment: str = "I"
     lateral: str = "lane_centre"
     sensor_noise: AbsoluteNoise | None = None
+    update_support: bool = False
+    model_uncertainty: float = 0.0
 
 
 def _static_from_dynamic(force: np.ndarray, x: np.ndarray, length_m: float, trim: float) -> float:
@@ -165,13 +175,18 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
         raise CaseError("identification.noise", "give either relative noise or absolute sensor noise, not both")
     spec_model = setting.model
     model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth)
-    calib = None
+    calib = support = None
     if spec_model is not None and spec_model.calibration is not None:
         road = RoughnessSpec(phi0_m3=setting.roughness_m3, seed=seed + 10_000)
         runs = calibration_runs(truth, spec_model.calibration.vehicles, road, setting.stations, setting.solver,
                                 settings, setting.kinematics, spec_model.calibration.free_vibration_s)
         if noise_abs is not None:
             runs = fs.noisy_calibration_runs(runs, settings.response, noise_abs)
+        if setting.update_support:
+            base = perturbed_spec(spec_model.bridge or setting.bridge, spec_model.error)
+            support = update_support(base, setting.stations, settings, runs, cache_dir=cache_dir)
+            spec_model = replace(spec_model, bridge=support.spec, error=ModelError())
+            model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth)
         calib = calibrate(model, spec_model.error, setting.stations, settings, runs)
         model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth, error=calib.error)
     trucks = draw_trucks(n_trucks, seed=seed)
@@ -214,12 +229,15 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
                                                      settings.trim_fraction) for a, ax in enumerate(res.axles)])
         static_moses = np.array([a.static_weight_n for a in moses.axles])
         static_stage = np.array([a.static_weight_n for a in best.axles])
+        intervals = static_intervals(model, setting.stations, meas, paths, s_i, best, static_stage, truck.groups,
+                                     setting.model_uncertainty)
         row = {"truck": truck.to_dict(), "best": _truck_errors(truck, res, best, static_stage, L),
                "best_dynamic_mean": _truck_errors(truck, res, best, static_best, L),
                "moses": _truck_errors(truck, res, moses, static_moses, L),
                "residual_percent": best.residual.relative_percent, "warnings": list(best.warnings),
                "lateral": {"true_m": float(truck.lateral_position_m), "used_m": y_used,
-                           "error_m": y_used - float(truck.lateral_position_m)}}
+                           "error_m": y_used - float(truck.lateral_position_m)},
+               "intervals_n": intervals, "coverage": truck_coverage(truck, intervals)}
         if estimates is not None:
             row["speed_error_percent"] = 100.0 * (estimates[0].speed_m_s - veh.speed_at(estimates[0].t_ref_s)) \
                 / veh.speed_at(estimates[0].t_ref_s)
@@ -244,9 +262,11 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
         "dynamic_error_percent": _dynamic_summary(rows, "best"),
         "dynamic_skill": skill_summary(rows, "best"),
         "lateral_error_m": fs.lateral_summary(rows),
+        "coverage": coverage_summary(rows, setting.model_uncertainty),
         "moses": {"cost323": _classify(rows, "moses", setting.test_conditions, setting.environment),
                   "dynamic_error_percent": _dynamic_summary(rows, "moses")},
-        "calibration": None if calib is None else calib.to_dict(),
+        "calibration": None if calib is None else {**calib.to_dict(),
+                                                   "support_update": None if support is None else support.to_dict()},
         "warnings_count": sum(1 for r in rows if r["warnings"]),
         "trucks": rows,
     }
@@ -313,6 +333,11 @@ def study_markdown(study: dict, command: str = "") -> str:
         damping = "not seen" if c["damping_ratio"] is None else f"{100 * c['damping_ratio']:.2f} %"
         lines.append(f"Calibration: stiffness × {c['stiffness_factor']:.4f}, mass × {c['mass_factor']:.4f}, "
                      f"damping {damping}, residual {c['residual_percent']:.2f} %.")
+        up = c.get("support_update")
+        if up:
+            lines.append(f"Supports updated first: {100 * up['moment_reduction']:.1f} % of a central load's mid-span "
+                         f"moment taken by the ends (k_r = {up['support_rotational_stiffness']:.4g} N·m/rad per m), "
+                         f"residual {up['residual_before_percent']:.2f} % pinned → {up['residual_percent']:.2f} %.")
     return "\n".join(lines) + "\n"
 
 
@@ -332,6 +357,13 @@ def _skill_lines(study: dict) -> list[str]:
            f"| all | {cell(sk['single_axle'])} | {cell(sk['group_total'])} | {cell(sk['axle'])} |"]
     out += [f"| {c} | {cell(b['single_axle'])} | {cell(b['group_total'])} | {cell(b['axle'])} |"
             for c, b in sk["by_class"].items()]
+    cov = study.get("coverage") or {}
+    if cov.get("gross_weight") is not None:
+        out += ["", f"95 % intervals on the static weights hold the truth for {100 * cov['gross_weight']:.0f} % of gross "
+                f"weights ({cov['n']['gross_weight']}), "
+                + (f"{100 * cov['group']:.0f} % of groups ({cov['n']['group']}), " if cov.get("group") is not None
+                   else "")
+                + f"{100 * cov['axle']:.0f} % of axle loads ({cov['n']['axle']})."]
     lat = study.get("lateral_error_m") or {}
     if lat.get("n"):
         out += ["", f"Lateral position given to the identification: {study['setting']['lateral'].replace('_', ' ')} "
@@ -468,16 +500,24 @@ def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_
 
 #: The study's named settings (``axleload study accuracy --setting``).
 SETTINGS = ("realistic", "field", "idealised")
+#: How the model is calibrated (``--calibration``): its stiffness, mass and damping factors only, or first
+#: its supports' rotational stiffness by model updating (:mod:`core.field.updating`), then those factors.
+CALIBRATIONS = ("scale", "supports")
 
 
-def named_setting(name: str, lateral: str | None = None) -> StudySetting:
-    """The setting ``name`` of :data:`SETTINGS` with the default lateral option (lane centre) or ``lateral``."""
+def named_setting(name: str, lateral: str | None = None, calibration: str = "scale") -> StudySetting:
+    """The setting ``name`` of :data:`SETTINGS` with the default lateral option (lane centre) or ``lateral``,
+    calibrated as ``calibration`` (:data:`CALIBRATIONS`) says."""
     if name not in SETTINGS:
         raise CaseError("setting", f"must be one of {SETTINGS}, got {name!r}")
+    if calibration not in CALIBRATIONS:
+        raise CaseError("calibration", f"must be one of {CALIBRATIONS}, got {calibration!r}")
+    if calibration == "supports" and name == "idealised":
+        raise CaseError("calibration", "the idealised setting identifies with the simulating model: nothing to calibrate")
     lateral = lateral or "lane_centre"
-    if name == "field":
-        return field_setting(lateral=lateral)
-    return baseline_setting(realistic=name == "realistic", lateral=lateral)
+    setting = field_setting(lateral=lateral) if name == "field" else baseline_setting(realistic=name == "realistic",
+                                                                                      lateral=lateral)
+    return replace(setting, update_support=calibration == "supports")
 
 
 def setting_from_case(case) -> StudySetting:

@@ -1,0 +1,49 @@
+"""The study's 95 % intervals on static weights: on records with known white noise they cover the true
+loads within the binomial spread of the sample, and the study's coverage block counts right."""
+from types import SimpleNamespace
+
+import numpy as np
+
+from core.studies.intervals import coverage_summary, truck_coverage
+from core.wim.weigh import Z95, static_covariance
+
+
+def _problem(rng, loads, sigma):
+    # two axles 4 m apart crossing a 12 m span at 20 m/s, two stations: triangular influence lines
+    t = np.arange(0.0, 1.0, 1e-3)
+    x = np.stack([-1.0 + 20.0 * t, -5.0 + 20.0 * t], axis=1)
+    on = (x > 0) & (x < 12.0)
+    H = np.zeros((t.size, 2, 2))
+    for s, xs in enumerate((4.0, 6.0)):
+        H[:, s, :] = np.where(x < xs, x * (12.0 - xs), xs * (12.0 - x)) / 12.0 * on
+    R = np.einsum("tsa,a->ts", H, loads) + rng.normal(0.0, sigma, (t.size, 2))
+    return SimpleNamespace(H=H, R=R, on=on)
+
+
+def test_intervals_cover_the_truth_at_their_level_with_known_noise():
+    rng = np.random.default_rng(11)
+    loads = np.array([60e3, 90e3])
+    n_rep, hits = 300, np.zeros(3)
+    for _ in range(n_rep):
+        W, C = static_covariance(_problem(rng, loads, sigma=2e4))
+        sd = np.sqrt(np.r_[np.diag(C), C.sum()])
+        est, true = np.r_[W, W.sum()], np.r_[loads, loads.sum()]
+        hits += np.abs(est - true) <= Z95 * sd
+    share = hits / n_rep
+    # two binomial standard deviations, and 1 % for the HAC estimate's own small-sample bias (on 600
+    # repetitions of other seeds, 12 and 13, it covered 93.3-94.5 %)
+    spread = 2.0 * np.sqrt(0.95 * 0.05 / n_rep)
+    assert np.all(np.abs(share - 0.95) <= spread + 0.01), share
+
+
+def test_coverage_counts_trucks_groups_and_axles():
+    truck = SimpleNamespace(axle_loads_n=(50e3, 40e3, 40e3), groups=((0,), (1, 2)))
+    inside = {"axle": [[49e3, 51e3], [39e3, 41e3], [41e3, 42e3]], "group": [[79e3, 81e3]], "gross": [129e3, 131e3]}
+    cov = truck_coverage(truck, inside)
+    assert cov == {"gross": True, "group": [True], "axle": [True, True, False]}
+    outside = {"axle": [[51e3, 52e3]] * 3, "group": [[81e3, 82e3]], "gross": [131e3, 132e3]}
+    rows = [{"coverage": cov}, {"coverage": truck_coverage(truck, outside)}]
+    summary = coverage_summary(rows)
+    assert summary["gross_weight"] == 0.5 and summary["group"] == 0.5 and summary["axle"] == 2 / 6
+    assert summary["n"] == {"gross_weight": 2, "group": 2, "axle": 6} and summary["samples"] is None
+    assert summary["binomial_half_width"]["axle"] == Z95 * np.sqrt(0.95 * 0.05 / 6)
