@@ -15,7 +15,9 @@ second:
    shifting every later pair;
 2. *vehicles*: consecutive tracks belong to one vehicle while the gap between them, speed × time,
    is at most :data:`MAX_AXLE_SPACING_M` and their speeds agree within :data:`SPEED_TOLERANCE`;
-   a vehicle following at a smaller axle gap is taken as part of the one ahead (a limit);
+   a run of axles longer than one vehicle (:data:`MAX_WHEELBASE_M`) is two, split by
+   :func:`split_long` (a vehicle close behind another); a short vehicle following at a smaller
+   axle gap with a combined wheelbase within the limit is taken as part of the one ahead (a limit);
 3. *kinematics*: each vehicle's hits go through :func:`core.field.detectors.estimate`, one linear
    least-squares problem (speed, acceleration with three or more detectors, axle spacings).
 
@@ -36,6 +38,12 @@ from .installation import Installation
 SPEED_RANGE_M_S = (2.0, 50.0)
 #: Largest distance between consecutive axles of one vehicle (m).
 MAX_AXLE_SPACING_M = 10.0
+#: Longest wheelbase of one vehicle, front axle to rear axle (m): a longer run of axles is two
+#: vehicles, one close behind the other (EU articulated vehicles and road trains stay below it).
+MAX_WHEELBASE_M = 16.0
+#: Least distance from a vehicle's front (steer) axle to its next (m): closer axles are a tandem
+#: or tridem of one vehicle (1.3–1.4 m), never a vehicle's front (twin steer axles are 1.9 m or more apart).
+MIN_FRONT_SPACING_M = 1.8
 #: Largest relative speed difference between consecutive axles of one vehicle.
 SPEED_TOLERANCE = 0.1
 #: Tolerance on a hit's detector position (m).
@@ -253,6 +261,29 @@ def _tracks(lane_hits: np.ndarray, rows: np.ndarray, positions: np.ndarray,
     return tracks
 
 
+def split_long(offsets_m, max_wheelbase_m: float = MAX_WHEELBASE_M) -> list[np.ndarray]:
+    """Indices of the axles of each vehicle in a run of axles (``offsets_m`` behind the first, in
+    order) longer than one vehicle can be (:data:`MAX_WHEELBASE_M`): two vehicles, one close
+    behind the other.
+
+    It is cut where both parts have two axles at least and a wheelbase within the limit, and the
+    rear part starts with a steer axle (:data:`MIN_FRONT_SPACING_M` at least to its next axle: not
+    inside a tandem or tridem); of those cuts, at the largest gap. Without such a cut, at the
+    largest gap leaving two axles either side. Each part is split again while it is too long."""
+    offsets = np.asarray(offsets_m, dtype=float)
+    index = np.arange(offsets.size)
+    if offsets.size < 4 or offsets[-1] - offsets[0] <= max_wheelbase_m:
+        return [index]
+    cuts = np.arange(2, offsets.size - 1)  # axles [0, k) and [k, n), two at least each
+    gaps = offsets[cuts] - offsets[cuts - 1]
+    ok = ((offsets[cuts - 1] - offsets[0] <= max_wheelbase_m) & (offsets[-1] - offsets[cuts] <= max_wheelbase_m)
+          & (offsets[cuts + 1] - offsets[cuts] >= MIN_FRONT_SPACING_M))
+    k = int(cuts[ok][np.argmax(gaps[ok])] if ok.any() else cuts[np.argmax(gaps)])
+    front, rear = index[:k], index[k:]
+    return ([front[sub] for sub in split_long(offsets[:k] - offsets[0], max_wheelbase_m)]
+            + [rear[sub] for sub in split_long(offsets[k:] - offsets[k], max_wheelbase_m)])
+
+
 def _track_motion(track: np.ndarray, hits: np.ndarray, positions: np.ndarray) -> tuple[float, float]:
     """(time at the first detector, speed) of one axle track; speed NaN with a single hit."""
     ok = track >= 0
@@ -266,7 +297,8 @@ def _track_motion(track: np.ndarray, hits: np.ndarray, positions: np.ndarray) ->
 
 def assign_hits(hits: np.ndarray, installation: Installation, speed_range: tuple[float, float] = SPEED_RANGE_M_S,
                 max_axle_spacing_m: float = MAX_AXLE_SPACING_M,
-                speed_tolerance: float = SPEED_TOLERANCE) -> list[AxleKinematics]:
+                speed_tolerance: float = SPEED_TOLERANCE,
+                max_wheelbase_m: float = MAX_WHEELBASE_M) -> list[AxleKinematics]:
     """Every vehicle the record's detector hits show, lane by lane (see the module docstring).
 
     Parameters
@@ -315,16 +347,25 @@ def assign_hits(hits: np.ndarray, installation: Installation, speed_range: tuple
             else:
                 groups.append([i])
         for group in groups:
-            times = np.full((positions.size, len(group)), np.nan)
-            index = []
-            for a, i in enumerate(group):
-                ok = tracks[i] >= 0
-                times[ok, a] = hits["t_s"][tracks[i][ok]]
-                index += tracks[i][ok].tolist()
-            est = estimate(DetectorHits(vehicle=len(out), positions_m=positions, times_s=times))
-            c = np.asarray(est.intercepts_m, dtype=float)
-            out.append(AxleKinematics(lane=lane, t_ref_s=est.t_ref_s, x_ref_m=float(c[0]), speed_m_s=est.speed_m_s,
-                                      acceleration_m_s2=est.acceleration_m_s2, offsets_m=c[0] - c,
-                                      source="detectors", misfit=est.residual_m,
-                                      hit_index=np.sort(np.asarray(index, dtype=np.int64))))
+            kin = _vehicle_from_tracks(lane, [tracks[i] for i in group], hits, positions, len(out))
+            parts = split_long(kin.offsets_m, max_wheelbase_m)
+            out += [kin] if len(parts) == 1 else [
+                _vehicle_from_tracks(lane, [tracks[group[a]] for a in part], hits, positions, len(out) + k)
+                for k, part in enumerate(parts)]
     return sorted(out, key=lambda k: k.arrival_s)
+
+
+def _vehicle_from_tracks(lane: int, tracks: list[np.ndarray], hits: np.ndarray, positions: np.ndarray,
+                         number: int) -> AxleKinematics:
+    """Vehicle ``number``'s kinematics from its axles' tracks (:func:`core.field.detectors.estimate`)."""
+    times = np.full((positions.size, len(tracks)), np.nan)
+    index = []
+    for a, track in enumerate(tracks):
+        ok = track >= 0
+        times[ok, a] = hits["t_s"][track[ok]]
+        index += track[ok].tolist()
+    est = estimate(DetectorHits(vehicle=number, positions_m=positions, times_s=times))
+    c = np.asarray(est.intercepts_m, dtype=float)
+    return AxleKinematics(lane=lane, t_ref_s=est.t_ref_s, x_ref_m=float(c[0]), speed_m_s=est.speed_m_s,
+                          acceleration_m_s2=est.acceleration_m_s2, offsets_m=c[0] - c, source="detectors",
+                          misfit=est.residual_m, hit_index=np.sort(np.asarray(index, dtype=np.int64)))

@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 from scipy.signal import find_peaks
 
 from ..errors import CaseError
-from .axles import MAX_AXLE_SPACING_M, SPEED_RANGE_M_S, AxleKinematics
+from .axles import MAX_AXLE_SPACING_M, SPEED_RANGE_M_S, AxleKinematics, split_long
 from .baseline import channel_names, noise_level
 from .installation import Installation
 from .lateral import ResponseTables, lane_bands, quasi_static, response_tables
@@ -32,6 +32,10 @@ FEATURE_SIGMA, FEATURE_SHARE = 3.0, 0.1
 CROSSTALK_RATIO, CROSSTALK_WINDOW_S = 4.0, 0.05
 #: Fitted axles lighter than this share of their vehicle's heaviest axle, or than this load (N), are dropped.
 MIN_AXLE_SHARE, MIN_AXLE_LOAD_N = 0.25, 1000.0
+#: Before a lane's entries are split into vehicles: an axle is dropped below MIN_AXLE_SHARE of the
+#: heaviest within the longest axle spacing, or below this share of the lane's heaviest (another
+#: lane's axle seen across the deck).
+MIN_LANE_SHARE = 0.04
 #: Axles closer than this (m) are one (the larger entry kept).
 MIN_AXLE_SPACING_M = 1.0
 #: Every how many samples the speed search and the refinement read the records.
@@ -44,7 +48,7 @@ CAR_SPACING_M = 2.6
 #: A vehicle found from its entries is dropped if its load is below this share of the window's
 #: heaviest; or this many times below one on the span at the same time, or half as many times
 #: below one arriving within ECHO_S (s) of it (that vehicle's echo at another lane's entry gauge);
-#: or if it follows a vehicle of its lane with its front axle less than MIN_GAP_M (m) behind
+#: or if it follows a heavier vehicle of its lane with its front axle less than MIN_GAP_M (m) behind
 #: that one's rear axle (the dynamic wiggles of a vehicle's entry gauge, after its entries).
 MIN_VEHICLE_SHARE, MASK_RATIO, ECHO_S, MIN_GAP_M = 0.05, 6.0, 0.05, 2.0
 #: A light vehicle is looked for where the residual exceeds this share of the records' peak, and
@@ -267,12 +271,24 @@ class _RecordsFit:
         return np.split(self.loads, np.cumsum(sizes)[:-1])
 
 
-def _keep_heavy(trials: list[dict], loads: list[np.ndarray], share: float) -> tuple[list[dict], bool]:
+def _keep_heavy(trials: list[dict], loads: list[np.ndarray], share: float,
+                reach_m: float | None = None) -> tuple[list[dict], bool]:
     """Trials without their axles fitted lighter than ``share`` of the trial's heaviest (or than
-    :data:`MIN_AXLE_LOAD_N`); a trial left without any is dropped. Also whether any was dropped."""
+    :data:`MIN_AXLE_LOAD_N`); a trial left without any is dropped. Also whether any was dropped.
+
+    With ``reach_m`` (a lane's entries before they are split into vehicles, which may hold a light
+    truck and a heavy one) the share is of the heaviest axle within that distance (at the trial's
+    speed), and of :data:`MIN_LANE_SHARE` of the trial's heaviest."""
     out, changed = [], False
     for tr, w in zip(trials, loads):
-        ok = (w >= share * np.max(w, initial=0.0)) & (w >= MIN_AXLE_LOAD_N)
+        top = np.max(w, initial=0.0)
+        if reach_m is not None and "peaks" in tr and w.size:
+            t = np.asarray(tr["peaks"], dtype=float)
+            near = np.abs(t[:, None] - t[None, :]) * tr["v"] <= reach_m
+            local = np.max(np.where(near, w[None, :], -np.inf), axis=1)
+            ok = (w >= share * local) & (w >= MIN_LANE_SHARE * top) & (w >= MIN_AXLE_LOAD_N)
+        else:
+            ok = (w >= share * top) & (w >= MIN_AXLE_LOAD_N)
         changed |= not ok.all()
         if not ok.any():
             continue
@@ -320,8 +336,8 @@ def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: flo
                 if gross[j] >= MASK_RATIO * gross[i] or (  # an echo of a much heavier vehicle,
                         gross[j] >= 0.5 * MASK_RATIO * gross[i] and abs(spans[j][0] - spans[i][0]) < ECHO_S):
                     return True  # or of a heavier one arriving with it
-                if lane[j] == lane[i] and spans[j][0] <= spans[i][0]:
-                    # behind another vehicle of its lane, overlapping it: found in that one's wiggles
+                if lane[j] == lane[i] and spans[j][0] <= spans[i][0] and gross[j] >= gross[i]:
+                    # behind a heavier vehicle of its lane, overlapping it: found in that one's wiggles
                     (t_lead, o_lead), (t_follow, _) = layout[j], layout[i]
                     if kept[j]["v"] * (t_follow - t_lead) - o_lead[-1] < MIN_GAP_M:
                         return True
@@ -381,7 +397,8 @@ def _light_vehicle(fit: _RecordsFit, trials: list[dict], weigh_rows: list[int], 
 
 def _split(trial: dict, v: float, max_spacing: float) -> list[dict]:
     """A lane's entries split into vehicles where consecutive ones are more than ``max_spacing``
-    apart, after merging those closer than :data:`MIN_AXLE_SPACING_M` (the larger kept)."""
+    apart, after merging those closer than :data:`MIN_AXLE_SPACING_M` (the larger kept), and runs
+    longer than one vehicle split by :func:`core.wim.axles.split_long`."""
     peaks = np.asarray(trial["peaks"], dtype=float)
     heights = np.asarray(trial.get("heights", np.ones(peaks.size)), dtype=float)
     keep = [0] if peaks.size else []
@@ -393,7 +410,8 @@ def _split(trial: dict, v: float, max_spacing: float) -> list[dict]:
             keep.append(i)
     peaks, heights = peaks[keep], heights[keep]
     cuts = np.flatnonzero(np.diff(peaks) * v > max_spacing) + 1
-    return [dict(trial, peaks=p, heights=h, v=v) for p, h in zip(np.split(peaks, cuts), np.split(heights, cuts))]
+    return [dict(trial, peaks=p[part], heights=h[part], v=v)
+            for p, h in zip(np.split(peaks, cuts), np.split(heights, cuts)) for part in split_long((p - p[0]) * v)]
 
 
 def axles_from_records(window: StreamRecord, installation: Installation, model=None, track_m: float | None = 1.8,
@@ -415,9 +433,11 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
        (steps of :data:`SPEED_STEP_COARSE`, refined fivefold down to :data:`SPEED_STEP_FINE`), the other lanes' held,
        twice round: the speed whose model response (axle loads by least squares) fits all the
        stations' records best. The speed ties the entry times to the mid-span gauges' response;
-    4. *axles*: candidates whose least-squares load is below :data:`MIN_AXLE_SHARE` of the lane's
-       heaviest are dropped (a dynamic load's wiggle at the entry gauge, which the mid-span gauges
-       do not confirm), the speed searched again and the light ones dropped again; the rest split
+    4. *axles*: candidates whose least-squares load is below :data:`MIN_AXLE_SHARE` of the
+       heaviest within :data:`MAX_AXLE_SPACING_M` of them (a dynamic load's wiggle at the entry
+       gauge, which the mid-span gauges do not confirm; a light truck's axle is not measured
+       against the heavy truck behind it) or below :data:`MIN_LANE_SHARE` of the lane's heaviest
+       are dropped, the speed searched again and the light ones dropped again; the rest split
        into vehicles where consecutive axles are more than :data:`MAX_AXLE_SPACING_M` apart (those
        closer than :data:`MIN_AXLE_SPACING_M` merged), each vehicle's speed searched again;
     5. *refinement*: every vehicle's arrival, speed, spacings and lateral position by nonlinear
@@ -481,7 +501,7 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
                "v": float(np.sqrt(np.prod(speed_range)))} for lane, peaks in sorted(entries.items()) if peaks.size]
     for _ in range(2):
         _search_speeds(search, trials, speed_range, 2 if len(trials) > 1 else 1)
-        trials, changed = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE)
+        trials, changed = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE, max_axle_spacing_m)
         if not changed:
             break
     trials = [part for tr in trials for part in _split(tr, tr["v"], max_axle_spacing_m) if len(part["peaks"]) > 1]

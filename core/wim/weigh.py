@@ -8,7 +8,9 @@ following vehicles share the records the way they shared the bridge:
 * the **best method** (the whole-crossing method, :mod:`core.identification.crossing`, with the
   inertia term from the accelerometers when the installation has them) gives time-varying axle
   forces and static axle weights;
-* **Moses' method** (conventional B-WIM, no inertia term) gives static axle weights as well.
+* **Moses' method** (conventional B-WIM, no inertia term) gives static axle weights as well; when
+  more axles are on the span at once than there are weigh stations (a busy event), the best
+  method's forces are not determined and Moses' weights are the event's, with a warning.
 
 Intervals
 ---------
@@ -249,8 +251,17 @@ def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle]
     best_settings = IdentificationSettings(response=response, stations=tuple(weigh_stations), method="crossing",
                                            inertia=inertia, accelerometers=tuple(accelerometers), **kw)
     moses_settings = replace(best_settings, method="moses", inertia="none", accelerometers=())
-    best = identify(model, stations, meas, paths, best_settings)
     moses = identify(model, stations, meas, paths, moses_settings)
+    extra: list[str] = []
+    try:
+        best = identify(model, stations, meas, paths, best_settings)
+    except CaseError as exc:
+        if exc.field != "identification.stations":
+            raise
+        # more axles on the span at once than weigh stations (a busy event): the time-varying
+        # forces are not determined, the static weights over the whole window still are
+        best, best_settings = moses, moses_settings
+        extra.append(f"weighed by Moses' method alone (static weights, no time-varying forces): {exc.message}")
     # The intervals of the best method's static weights: its problem (inertia term removed), HAC.
     problem = build_problem(model, [next(s for s in stations if s.name == n) for n in weigh_stations], meas, paths,
                             replace(best_settings, influence=best.influence or "auto"), all_stations=stations)
@@ -277,5 +288,5 @@ def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle]
             forces_n=np.stack([best.axles[i].identified_force_n for i in idx]),
             std_n=np.sqrt(np.clip(np.diag(c), 0.0, None))))
     residual = best.residual.relative_percent if best.residual is not None else float("nan")
-    return EventWeights(vehicles=out, residual_percent=float(residual), warnings=list(best.warnings),
+    return EventWeights(vehicles=out, residual_percent=float(residual), warnings=extra + list(best.warnings),
                         method=best.method, time_s=t)

@@ -19,7 +19,7 @@ import pytest
 from core.errors import CaseError
 from core.field.detectors import DetectorSpec, simulate_hits
 from core.vehicles.traffic import core_vehicle, draw_trucks
-from core.wim.axles import _align, assign_hits, check_hits
+from core.wim.axles import MAX_AXLE_SPACING_M, _align, assign_hits, check_hits, split_long
 from core.wim.events import find_vehicles
 from core.wim.installation import Installation, default_installation
 from core.wim.record import hits_array
@@ -98,6 +98,39 @@ def test_three_detectors_give_the_acceleration_of_following_vehicles():
         kin = next(k for k in found if k.lane == lane and abs(k.arrival_s - v.time_to_travel(-x0)) < 0.01)
         assert kin.acceleration_m_s2 == pytest.approx(a, abs=1e-6)
         assert kin.speed_at(kin.arrival_s) == pytest.approx(v.speed_at(v.time_to_travel(-x0)), rel=1e-6)
+
+
+@pytest.mark.parametrize("offsets, vehicles", [
+    ((0, 3.7, 10.7, 12.0, 16.2, 19.9, 26.9, 28.2), [4, 4]),  # a 4-axle articulated truck 4.2 m behind another
+    ((0, 3.68, 10.81, 12.12, 13.44, 18.0, 20.68), [5, 2]),  # a car 4.6 m behind a 5-axle truck
+    ((0, 2.6, 7.6, 11.2, 18.2, 19.5), [2, 4]),  # a car 5 m ahead of a 4-axle truck
+    ((0, 3.6, 10.6, 11.9, 13.2), [5]),  # one 5-axle truck, within the wheelbase limit
+])
+def test_a_run_of_axles_longer_than_a_vehicle_is_split_where_a_vehicle_can_start(offsets, vehicles):
+    assert [part.size for part in split_long(offsets)] == vehicles
+    assert np.concatenate(split_long(offsets)).tolist() == list(range(len(offsets)))
+
+
+def test_a_truck_close_behind_another_in_its_lane_is_a_vehicle_of_its_own(detectors):
+    """Two 4-axle trucks in lane 0 at 14.6 m/s, the second's front axle 4.2 m behind the first's rear
+    axle (within the largest axle spacing, so the gap alone does not part them), and a car 4.6 m
+    behind a 5-axle truck in lane 1: four vehicles, each with its own axles."""
+    v0, v1 = 14.6, 15.5
+    lane0 = [0.0, 3.7, 10.7, 12.0, 16.2, 19.9, 26.9, 28.2]
+    lane1 = [0.0, 3.68, 10.81, 12.12, 13.44, 18.0, 20.68]
+    assert max(np.diff(lane0).max(), np.diff(lane1).max()) < MAX_AXLE_SPACING_M
+    lanes, xs, ts = [], [], []
+    for lane, v, t0, offsets in ((0, v0, 10.0, lane0), (1, v1, 10.3, lane1)):
+        for x in detectors.detector_positions_m:
+            for o in offsets:
+                lanes.append(lane)
+                xs.append(x)
+                ts.append(t0 + (x + o) / v)
+    found = assign_hits(hits_array(lanes, xs, ts), detectors)
+    assert sorted((k.lane, k.n_axles) for k in found) == [(0, 4), (0, 4), (1, 2), (1, 5)]
+    rear = next(k for k in found if k.lane == 0 and k.arrival_s > 11.0)
+    assert rear.arrival_s == pytest.approx(10.0 + 16.2 / v0, abs=1e-6)
+    np.testing.assert_allclose(rear.spacings_m, np.diff(lane0[4:]), atol=1e-6)
 
 
 def test_hits_that_are_not_the_installations_are_refused(detectors):

@@ -122,3 +122,16 @@ def test_side_by_side_trucks_are_weighed_as_two_vehicles(slab, side_by_side):
         low, high = veh.gross_weight_interval_n
         assert low <= veh.gross_weight_n <= high
         assert np.all(np.isfinite(veh.forces_n[:, record.n_samples // 2]))
+
+
+def test_an_event_with_more_axles_on_the_span_than_gauges_is_weighed_by_moses(slab, side_by_side):
+    """Four axles on the span at once and three gauges: the time-varying forces are not determined,
+    so the event's static weights come from Moses' method, with a warning, not a refusal."""
+    gauges, record, events, loads = side_by_side
+    three = [g.name for g in gauges[1::3]]
+    out = weigh_event(slab, gauges, record, events, response="strain", weigh_stations=three)
+    assert out.method == "moses"
+    assert any("Moses' method alone" in w and "under-determined" in w for w in out.warnings)
+    for veh, truth in zip(out.vehicles, loads):
+        assert veh.gross_weight_n == pytest.approx(sum(truth), rel=0.01)
+        np.testing.assert_allclose(veh.moses_axle_loads_n, veh.axle_loads_n)
