@@ -58,6 +58,9 @@ export class InfluenceView {
   plot(grid) {
     const c = this.getCase();
     const paths = (c?.vehicles || []).map((v, i) => ({name: `vehicle ${i + 1} path`, y: v.lateral_position ?? 0}));
+    this.chart.dataset.exportName = `influence-${grid.station.name}-${grid.response}`;
+    this.chart.exportCaption = () => `Influence surface of station ${grid.station.name} (x ${grid.station.x_m} m, `
+      + `y ${grid.station.y_m} m): ${grid.response} per unit load, from the ${grid.method === "modal" ? "kept modes" : "static stiffness"}`;
     drawInfluence(this.chart, grid, {type: this.type.value, paths});
   }
 

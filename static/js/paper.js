@@ -87,12 +87,21 @@ export class PaperPanel {
     const host = this.view.querySelector('[data-testid="table2-row-view"]');
     for (const div of host.querySelectorAll(".plot")) purge(div);
     host.replaceChildren(h("h3", {testid: "table2-row-title"}, `${r.id} · ${r.response} · axle ${r.axle + 1}: the case is in the form`),
-      fig ? h("div", {class: "plot", testid: "table2-row-chart", role: "img",
+      fig ? h("div", {class: "plot", testid: "table2-row-chart", role: "img", "data-export-name": `table2-${r.id}-${r.response}-axle${r.axle + 1}`,
                       "aria-label": `Forces of ${r.id}, axle ${r.axle + 1}: true, identified by both methods, static`}) : null);
     if (fig) {
       const a = r.axle;
+      const div = host.querySelector('[data-testid="table2-row-chart"]');
+      // The paper's setting: the simulating model and exact paths; the inertia term as the row has it.
+      const inertia = r.id === "inertia-no" ? ["partly idealised", "no inertia term"]
+        : r.id === "baseline-sensors" ? ["partly idealised", "inertia from accelerometers S1, S2, S4"]
+          : ["idealised", "inertia from the whole bridge's accelerations"];
+      div.exportLabel = `${inertia[0]}: the simulating model (no model error); exact axle paths; ${inertia[1]}`;
+      div.exportCaption = () => `Table 2, case ${r.id}, ${r.response}, axle ${r.axle + 1}, seed ${this.table.seeds[0]}: `
+        + `error ${fmt(r.error_percent)} % (paper's method), ${fmt(r.best_error_percent)} % (${r.best_method}); `
+        + `the paper: ${r.paper_percent === null ? "not given" : `${fmt(r.paper_percent)} %`}`;
       const kn = (v) => (Array.isArray(v) ? v.map((x) => (x === null ? null : x / 1000)) : []);
-      drawLines(host.querySelector('[data-testid="table2-row-chart"]'), fig.time, [
+      drawLines(div, fig.time, [
         {name: "true", y: kn(fig[`axle${a}_true`]), color: "#1d3f7a", width: 1.8},
         {name: "paper's method", y: kn(fig[`axle${a}_paper`]), color: "#e0660f"},
         {name: r.best_method, y: kn(fig[`axle${a}_${r.best_method}`]), color: "#16803c"},

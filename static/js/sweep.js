@@ -6,6 +6,7 @@
 import {api, FINISHED, resultUrl} from "./api.js";
 import {drawSweepChart, purge} from "./charts.js";
 import {RunStatus} from "./jobs.js";
+import {caseSetting} from "./labels.js";
 import {describeValues} from "./results.js";
 import {fmt, formatTime, getPath, h, tidy} from "./util.js";
 
@@ -441,7 +442,8 @@ export class SweepPanel {
       seeded ? h("p", {class: "field-hint"}, "Points: the mean over the seeds; bars: from the least to the largest.")
         : null,
       h("p", {class: "field-hint", testid: "sweep-chart-note", hidden: true}),
-      h("div", {class: "plot", testid: "sweep-chart"}));
+      h("div", {class: "plot", testid: "sweep-chart", role: "img", "data-export-name": "sweep",
+                "aria-label": "Identification error of each axle against the swept value"}));
   }
 
   drawChart() {
@@ -463,6 +465,10 @@ export class SweepPanel {
     if (unfinished) notes.push(`${unfinished} case${unfinished === 1 ? "" : "s"} not finished ${unfinished === 1 ? "is" : "are"} left out.`);
     note.hidden = !notes.length;
     note.textContent = notes.join(" ");
+    const setting = caseSetting("sweep", this.sweep?.base);
+    div.exportLabel = setting ? `${setting} (the base case's model, axle paths and inertia)` : "";
+    div.exportCaption = () => `Sweep ${this.job.id.slice(0, 8)} over ${(this.table.parameters || []).join(" × ")}: `
+      + `${m.title}${this.sweep?.seeds?.length ? `, mean of ${this.sweep.seeds.length} seeds (bars: least to largest)` : ""}`;
     drawSweepChart(div, series, {xTitle: xParam ? titleOf(describeParameter(xParam)) : "", yTitle: m.title,
                                  categorical});
   }

@@ -265,6 +265,7 @@ export class TrafficPanel {
         h("span", {class: "meta", testid: "traffic-shown"})),
       this.table, this.detail,
       h("h3", {}, "The report's histograms"), h("div", {class: "charts", testid: "traffic-histograms"}, hist));
+    for (const div of this.view.querySelectorAll(".plot")) this.caption(div);
     drawTimeline(this.timelineChart, this.timeline, {vehicles: doc.vehicles, events: doc.events,
                                                       overloaded: (v) => this.overloaded(v)},
                  (i) => this.select(i));
@@ -327,6 +328,14 @@ export class TrafficPanel {
   }
 
   /** Show truck `index`: its forces (fetched), weights with their 95 % intervals, residual, warnings. */
+  /** An exported chart's caption: what it shows, and the weighing's record, kinematics and model. */
+  caption(div) {
+    const doc = this.doc;
+    const what = div.getAttribute("aria-label") || div.closest("figure")?.querySelector("figcaption")?.textContent || "";
+    div.exportCaption = () => `${what}. Weighing ${this.job.id.slice(0, 8)}: ${fmt(doc.record.duration_s, 0)} s of record, `
+      + `kinematics from ${doc.kinematics}, model: ${doc.model}`;
+  }
+
   async select(index) {
     const v = this.doc.vehicles[index];
     if (!v) return;
@@ -336,6 +345,7 @@ export class TrafficPanel {
     }
     const chart = h("div", {class: "plot", testid: "traffic-force-chart", role: "img",
                             "aria-label": `Identified axle forces of truck ${index}`});
+    this.caption(chart);
     const interval = (iv) => `${fmt(iv[0] / KN, 1)} – ${fmt(iv[1] / KN, 1)}`;
     const groups = v.group_loads_n.map((g, k) => [`group ${k + 1}`, g, v.group_load_interval_n?.[k]]);
     this.detail.replaceChildren(

@@ -123,3 +123,56 @@ def test_exports_carry_no_notes_and_no_chart_offers_a_cloud(dashboard, tmp_path)
     el("force-chart-0").hover()
     assert page.locator("[data-testid=force-chart-0] .modebar-btn[data-title*='Download']").count() == 0
     assert page.locator("[data-testid=force-chart-0] .modebar-btn").count() > 0  # (zoom, pan … stay)
+
+
+def test_idealised_and_field_realistic_runs_are_told_apart_everywhere(dashboard, client, wait_finished, realistic):
+    from core import presets
+
+    def submit(case):
+        case["bridge"].update(mesh={"nx": 12, "ny": 8}, n_modes=8)
+        return client.post("/api/jobs", json=case).json()["id"]
+
+    ideal = submit(presets.preset("baseline"))
+    field = submit(realistic(presets.preset("baseline")))
+    for job in (ideal, field):
+        assert wait_finished(client, job, timeout=120)["status"] == "successful"
+    page = dashboard.page
+    el = dashboard.el
+    el("jobs-refresh").click()
+    # The jobs list.
+    for job, setting in ((ideal, "idealised"), (field, "field-realistic")):
+        page.wait_for_function(
+            "([id, s]) => document.querySelector(`tr[data-job-id=\"${id}\"] [data-testid=job-desc]`)"
+            "?.textContent.includes(` · ${s} · `)", arg=[job, setting])
+        page.locator(f"tr[data-job-id='{job}']").get_by_test_id("job-compare").check()
+    # The compare legend, its table and its exports.
+    page.wait_for_function("() => (document.querySelector('[data-testid=compare-chart-0]')?.data || []).length >= 3")
+    names = page.evaluate("document.querySelector('[data-testid=compare-chart-0]').data.map(t => t.name)")
+    assert any("idealised" in n and ideal[:8] in n for n in names), names
+    assert any("field-realistic" in n and field[:8] in n for n in names), names
+    labels = el("compare-label").locator("td").all_inner_texts()
+    assert labels[0].startswith("idealised: the simulating model") and labels[1].startswith("field-realistic: model error")
+    compare = el("compare-chart-0").locator("xpath=ancestor::figure")
+    with page.expect_download() as dl:
+        compare.get_by_test_id("export-svg").click()
+    svg = Path(dl.value.path()).read_text()
+    assert "A: idealised" in svg and "B: field-realistic" in svg
+    # The results of the field-realistic run: its label in the heading, the chart titles and the export.
+    page.locator(f"tr[data-job-id='{field}']").get_by_test_id("job-open").click()
+    page.wait_for_function("id => document.querySelector('[data-testid=results-job]')?.textContent.includes(id)",
+                           arg=field[:8])
+    assert el("run-label").get_attribute("data-setting") == "field-realistic"
+    caption = el("force-chart-0").locator("xpath=ancestor::figure").locator("figcaption").inner_text()
+    assert "field-realistic" in caption
+    assert "field-realistic" in el("station-chart").locator("xpath=ancestor::figure").inner_text()
+    # The table of the paper: its row chart exports with the paper's (idealised) setting.
+    el("table2-seeds").fill("1")
+    el("table2-run").click()
+    el("table2").wait_for(timeout=120_000)
+    page.locator("[data-testid=table2-row][data-id=baseline]").first.get_by_test_id("table2-open").click()
+    page.wait_for_function("() => document.querySelector('[data-testid=table2-row-chart]')?.data?.length")
+    row = el("table2-row-chart")
+    assert row.locator("xpath=..").get_by_test_id("chart-exports").count() == 1
+    with page.expect_download() as dl:
+        row.locator("xpath=..").get_by_test_id("export-png4").click()
+    assert dl.value.suggested_filename.endswith("@4x.png")
