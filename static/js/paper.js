@@ -3,7 +3,40 @@
 import {api} from "./api.js";
 import {drawLines, purge} from "./charts.js";
 import {RunStatus} from "./jobs.js";
-import {fmt, h} from "./util.js";
+import {meanStd} from "./sweep-stats.js";
+import {csvLines, fmt, h, saveText} from "./util.js";
+
+/** Why our Table 2 differs from the paper's (docs/accuracy.md, "Where our numbers differ from the paper's"). */
+const DIFFERENCES = [
+  ["Strain", "the paper formed strain from three nodal deflections (its eq. 22); here it is the element's own curvature, "
+    + "with the static response of the truncated modes in the records (solver.strain_formula \"three_node\" does it the paper's way)."],
+  ["No inertia", "the error is the bridge's own vibration over influence values that vanish at the supports, so it swings "
+    + "with the road realisation (8.7 % to 32.2 % over our five seeds); the paper reports one realisation of unknown seed."],
+  ["Station", "our influence surfaces and inertia term come from the simulating model itself; the paper's came from "
+    + "another program (ANSYS), whose mismatch would grow away from mid-span."],
+  ["Noise", "the paper does not define its noise; the form's \"std\" model (R + E·σ(R)·N) is harsher than \"proportional\"."],
+  ["Two vehicles, strain", "instants with one vehicle at a support leave the per-step 2×2 system nearly singular; the "
+    + "whole-crossing method couples them to their neighbours."],
+  ["Not given by the paper", "where the vehicles start (here 10 m before the bridge) and the bridge's damping (2 %)."],
+];
+
+/** Mean ± std (n − 1) over the seeds of a row, and their range, as text. */
+function spread(values) {
+  const s = meanStd(values || []);
+  if (s.std === null) return "—";
+  return `± ${fmt(s.std)} (${fmt(Math.min(...values))} to ${fmt(Math.max(...values))})`;
+}
+
+/** Table 2 as CSV: each row's values and its errors per seed (";"-separated), both methods. */
+export function table2Csv(t) {
+  const head = ["case", "response", "axle", "paper_percent", "error_percent", "error_percent_std", "error_percent_trimmed",
+                "error_percent_per_seed", "best_method", "best_error_percent", "best_error_percent_std",
+                "best_error_percent_trimmed", "best_error_percent_per_seed", "seeds"];
+  return csvLines(head, t.rows.map((r) => [r.id, r.response, r.axle + 1, r.paper_percent, r.error_percent,
+    meanStd(r.error_percent_per_seed || []).std, r.error_percent_trimmed, r.error_percent_per_seed, r.best_method,
+    r.best_error_percent, meanStd(r.best_error_percent_per_seed || []).std, r.best_error_percent_trimmed,
+    r.best_error_percent_per_seed, t.seeds]));
+}
 
 export class PaperPanel {
   /**
@@ -63,8 +96,10 @@ export class PaperPanel {
       h("th", {scope: "row"}, r.id), h("td", {}, r.response), h("td", {class: "num"}, String(r.axle + 1)),
       h("td", {class: "num", testid: "paper-value"}, r.paper_percent === null ? "— (not in the paper)" : fmt(r.paper_percent)),
       h("td", {class: "num", testid: "ours-value"}, fmt(r.error_percent)),
+      h("td", {class: "num", testid: "ours-spread"}, spread(r.error_percent_per_seed)),
       h("td", {class: "num"}, fmt(r.error_percent_trimmed)),
       h("td", {class: "num"}, fmt(r.best_error_percent)),
+      h("td", {class: "num", testid: "best-spread"}, spread(r.best_error_percent_per_seed)),
       h("td", {}, h("button", {type: "button", class: "small", testid: "table2-open",
                                onclick: () => this.openRow(i)}, "Open"))));
     this.view.replaceChildren(
@@ -75,9 +110,16 @@ export class PaperPanel {
         h("table", {class: "data", testid: "table2"},
           h("caption", {}, "Table 2: identification error (%), the paper's value beside ours"),
           h("thead", {}, h("tr", {}, h("th", {}, "Case"), h("th", {}, "Response"), h("th", {}, "Axle"),
-            h("th", {}, "Paper (%)"), h("th", {}, "Ours, paper's method (%)"), h("th", {}, "Ours, trimmed (%)"),
-            h("th", {}, `Ours, ${t.rows[0]?.best_method ?? "best"} (%)`), h("th", {}, ""))),
+            h("th", {}, "Paper (%)"), h("th", {}, "Ours, paper's method (%)"), h("th", {}, "spread over the seeds"),
+            h("th", {}, "Ours, trimmed (%)"), h("th", {}, `Ours, ${t.rows[0]?.best_method ?? "best"} (%)`),
+            h("th", {}, "spread over the seeds"), h("th", {}, ""))),
           h("tbody", {}, rows))),
+      h("div", {class: "controls"}, h("button", {type: "button", class: "small", testid: "table2-csv",
+        onclick: () => saveText(table2Csv(t), `axleload-table2-${this.job.id.slice(0, 8)}.csv`)}, "Table 2 (CSV)"),
+      h("span", {class: "field-hint"}, "spread: ± the standard deviation (n − 1) over the seeds, and their range")),
+      h("details", {class: "terms", testid: "table2-differences"},
+        h("summary", {}, "Why our numbers differ from the paper's"),
+        h("ul", {}, DIFFERENCES.map(([what, why]) => h("li", {}, h("strong", {}, `${what}: `), why)))),
       h("div", {testid: "table2-row-view"}));
   }
 

@@ -2,7 +2,7 @@
 // and errors of both methods), its CSV built here from the study's own result, and plots of the error
 // against speed, gross weight or configuration. Nothing is recomputed: every number is the job's.
 import {drawScatter} from "./charts.js";
-import {fmt, h} from "./util.js";
+import {csvLines, fmt, h, saveText} from "./util.js";
 
 const mean = (xs) => (xs.length ? xs.reduce((a, b) => a + b, 0) / xs.length : null);
 const maxAbs = (xs) => (xs.length ? xs.reduce((m, v) => (Math.abs(v) > Math.abs(m) ? v : m), xs[0]) : null);
@@ -41,13 +41,6 @@ const COLUMNS = [
   ["residual_percent", "Residual (%)", 2],
 ];
 
-const csvCell = (v) => {
-  if (v === null || v === undefined) return "";
-  if (Array.isArray(v)) return csvCell(v.map((x) => (x === null ? "" : String(x))).join(";"));
-  const s = String(v);
-  return /[",\n;]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
-};
-
 /** The trucks as CSV text: every column of the table at full precision, and each axle's load, weight and error. */
 export function trucksCsv(rows, method) {
   const keys = ["truck", "configuration", "axles", "speed_m_s", "lane", "lateral_position_m", "gross_weight_kn",
@@ -55,17 +48,7 @@ export function trucksCsv(rows, method) {
                   `${m}_axle_kn`, `${m}_axle_error_percent`, `${m}_worst_axle_error_percent`, `${m}_dynamic_mean_percent`]),
                 "residual_percent", "speed_error_percent", "warnings"];
   const head = keys.map((k) => k.replace(/^best_/, `${method}_`));
-  return [head.join(","), ...rows.map((r) => keys.map((k) => csvCell(r[k])).join(","))].join("\n") + "\n";
-}
-
-/** Save text as a file (built here: no request). */
-export function saveText(text, filename, type = "text/csv") {
-  const url = URL.createObjectURL(new Blob([text], {type}));
-  const a = h("a", {href: url, download: filename, hidden: true});
-  document.body.append(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  return csvLines(head, rows.map((r) => keys.map((k) => r[k])));
 }
 
 const X_AXES = {speed_m_s: "speed (m/s)", gross_weight_kn: "gross weight, true (kN)", configuration: "configuration (axle groups)"};

@@ -7,6 +7,7 @@ import {api, FINISHED, resultUrl} from "./api.js";
 import {drawSweepChart, purge} from "./charts.js";
 import {RunStatus} from "./jobs.js";
 import {caseSetting} from "./labels.js";
+import {csvButtons, statsSection} from "./sweep-stats.js";
 import {describeValues} from "./results.js";
 import {fmt, formatTime, getPath, h, tidy} from "./util.js";
 
@@ -397,7 +398,9 @@ export class SweepPanel {
     this.table = table;
     this.sweep = sweep || (again ? this.sweep : null);
     if (!again) this.openIndex = null;
-    this.view.replaceChildren(this.header(job, table), this.chartSection(table), this.tableSection(job, table));
+    this.view.replaceChildren(...[this.header(job, table), this.chartSection(table),
+      statsSection(table, (p) => (p === "seed" ? "Seed" : titleOf(describeParameter(p)))),
+      this.tableSection(job, table)].filter(Boolean));
     this.drawChart();
     if (this.openIndex !== null) this.markOpen(this.openIndex);
   }
@@ -422,7 +425,7 @@ export class SweepPanel {
             ? ` · running: ${table.n_done ?? ok + failed} of ${table.n_cases ?? rows.length} done, the table fills in as cases finish`
             : "",
           job.finished ? ` · finished ${formatTime(job.finished)}` : "")),
-      h("div", {class: "downloads"},
+      h("div", {class: "downloads"}, ...csvButtons(() => this.table, job.id),
         h("a", {class: "button small ghost", href: resultUrl(job.id), target: "_blank", rel: "noopener",
                 testid: "sweep-json"}, "Table as JSON")));
   }

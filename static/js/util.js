@@ -85,3 +85,25 @@ export function formatTime(iso) {
 
 let uid = 0;
 export const uniqueId = (prefix = "id") => `${prefix}-${++uid}`;
+
+/** A CSV field: a list joined by ";", quoted when it holds a comma, quote, semicolon or line break. */
+export function csvCell(v) {
+  if (v === null || v === undefined) return "";
+  if (Array.isArray(v)) return csvCell(v.map((x) => (x === null ? "" : String(x))).join(";"));
+  const s = String(v);
+  return /[",\n;]/.test(s) ? `"${s.replace(/"/g, '""')}"` : s;
+}
+
+/** CSV text of a heading row and data rows. */
+export const csvLines = (head, rows) => [head.map(csvCell).join(","), ...rows.map((r) => r.map(csvCell).join(","))]
+  .join("\n") + "\n";
+
+/** Save text as a file, built in the page (no request). */
+export function saveText(text, filename, type = "text/csv") {
+  const url = URL.createObjectURL(new Blob([text], {type}));
+  const a = h("a", {href: url, download: filename, hidden: true});
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
