@@ -56,11 +56,11 @@ def test_sweep_mean_std_per_value_and_csv(dashboard, client, wait_finished):
 
 
 def test_table2_spread_csv_and_differences(dashboard, client):
-    page = dashboard.page
     el = dashboard.el
-    el("table2-seeds").fill("2")
+    el("table2-seeds").fill("2")  # two seeds: a spread
     el("table2-run").click()
     el("table2").wait_for(timeout=120_000)
+    page = dashboard.page
     job = el("table2-progress").get_attribute("data-job-id")
     table = client.get(f"/api/jobs/{job}/result").json()
     first = table["rows"][0]
