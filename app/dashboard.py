@@ -187,14 +187,19 @@ def resolve_case(body, check=None, redact=None) -> dict:
     try:
         case = CaseSchema.model_validate(body)
     except ValidationError as exc:
-        errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]}
+        from .errors import encodable
+
+        errors = [{"loc": [p if isinstance(p, int) else encodable(str(p)) for p in e["loc"]],
+                   "msg": encodable(e["msg"]), "type": e["type"]}
                   for e in with_field_locs(exc.errors(include_url=False, include_context=False))]
         return {"valid": False, "errors": errors}
     if check is not None:
         try:
             check(case)
         except InputError as exc:
-            msg = redact(exc.message) if redact is not None else exc.message
+            from .errors import encodable
+
+            msg = redact(exc.message) if redact is not None else encodable(exc.message)
             return {"valid": False, "errors": [{"loc": list(exc.loc), "msg": msg, "type": "value_error"}]}
     return {"valid": True, "case": case.model_dump(mode="json")}
 

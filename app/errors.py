@@ -19,6 +19,16 @@ from .runner import WorkerDied
 MAX_ERROR_CHARS = 600
 
 
+def encodable(text: str) -> str:
+    """``text`` as UTF-8 can carry it: a lone surrogate (``"\\ud800"``, valid in JSON text but in no
+    Unicode string) written as its escape, so that an error quoting it can still be sent and stored."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
+    return text
+
+
 class InputError(ValueError):
     """Input that is well-formed enough to read but cannot be run; shown to the user as is.
 
@@ -46,6 +56,10 @@ class InputError(ValueError):
         return type(self), (self.field, self.message, self.loc)
 
 
+class FilesMissing(LookupError):
+    """Files a job keeps (its records, its result) are missing or damaged on disk: a 404 saying so."""
+
+
 class ServiceUnavailable(RuntimeError):
     """The work could not be done now (a worker died, or it took too long): a 503, try again."""
 
@@ -59,7 +73,11 @@ class Redactor:
 
     _QUOTED = re.compile(r"'([^'\n]{24,})'")
     _NOT_A_NUMBER = re.compile(r"could not convert string to float: (?:'[^'\n]*'|\"[^\"\n]*\"|\S*)")
-    _ABS_PATH = re.compile(r"(?<![\w.])/(?:[\w.+-]+/)*[\w.+-]+")
+    _ABS_PATH = re.compile(r"(?<![\w.>])/(?:[\w.+-]+/)*[\w.+-]+")
+    #: numpy scalars as their repr shows them (``np.float64(0.5)``): the number alone.
+    _NUMPY_SCALAR = re.compile(r"\bnp\.(?:float|int|uint|complex|bool_?|str_)\d*\(([^()]*)\)")
+    #: Python's advice on its integer digit limit, which is the service's business, not the user's.
+    _DIGITS_HINT = re.compile(r";? ?use sys\.set_int_max_str_digits\(\) to increase the limit")
 
     def __init__(self, *roots: Path):
         self.roots = sorted({str(r.resolve()) for r in roots} | {str(r) for r in roots}, key=len, reverse=True)
@@ -68,8 +86,11 @@ class Redactor:
         for root in self.roots:
             text = text.replace(root + "/", "").replace(root, ".")
         text = self._ABS_PATH.sub("<path>", text)
+        text = self._NUMPY_SCALAR.sub(r"\1", text)
+        text = self._DIGITS_HINT.sub("", text)
         text = self._QUOTED.sub(lambda m: "'" + m.group(1)[:20] + "…'", text)
         text = self._NOT_A_NUMBER.sub("a value is not a number", text)  # (the value is the file's content)
+        text = encodable(text)
         return text if len(text) <= MAX_ERROR_CHARS else text[:MAX_ERROR_CHARS - 1] + "…"
 
 

@@ -18,7 +18,7 @@ from fastapi.staticfiles import StaticFiles
 from core import __version__
 from core import CaseError
 
-from .errors import InputError
+from .errors import FilesMissing, InputError, encodable
 from .http_cache import CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .security import Guard
@@ -64,14 +64,15 @@ def _excerpt(value):
     if isinstance(value, float) and math.isfinite(value):
         return value
     text = value if isinstance(value, str) else _REPR.repr(value)  # depth- and length-limited
-    return text if len(text) <= MAX_EXCERPT else text[:MAX_EXCERPT - 1] + "…"
+    return encodable(text if len(text) <= MAX_EXCERPT else text[:MAX_EXCERPT - 1] + "…")
 
 
 def short_errors(errors) -> list[dict]:
     """Validation errors as a 422 body: the field, the reason, at most a short excerpt of the value."""
     out = []
     for err in with_field_locs(errors)[:MAX_ERRORS]:
-        item = {"loc": list(err.get("loc", ())), "msg": str(err.get("msg", ""))[:600], "type": err.get("type")}
+        loc = [p if isinstance(p, int) else encodable(str(p)) for p in err.get("loc", ())]
+        item = {"loc": loc, "msg": encodable(str(err.get("msg", ""))[:600]), "type": err.get("type")}
         if "input" in err:
             item["input"] = _excerpt(err["input"])
         out.append(item)
@@ -108,17 +109,23 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
 
     def _redacted(request: Request, message: str) -> str:
         service_ = getattr(request.app.state, "service", None)
-        return service_.redact(message) if service_ is not None else message[:600]
+        return service_.redact(message) if service_ is not None else encodable(message[:600])
 
     @app.exception_handler(CaseError)
     async def _case_error(request: Request, exc: CaseError):
         return JSONResponse(status_code=422, content={"detail": [
-            {"loc": ["body", *exc.field.split(".")], "msg": _redacted(request, exc.message), "type": "value_error"}]})
+            {"loc": ["body", *encodable(exc.field).split(".")], "msg": _redacted(request, exc.message),
+             "type": "value_error"}]})
 
     @app.exception_handler(InputError)
     async def _input_error(request: Request, exc: InputError):
         return JSONResponse(status_code=422, content={"detail": [
-            {"loc": ["body", *exc.loc], "msg": _redacted(request, exc.message), "type": "value_error"}]})
+            {"loc": ["body", *(p if isinstance(p, int) else encodable(str(p)) for p in exc.loc)],
+             "msg": _redacted(request, exc.message), "type": "value_error"}]})
+
+    @app.exception_handler(FilesMissing)
+    async def _files_missing(_request: Request, exc: FilesMissing):
+        return JSONResponse(status_code=404, content={"detail": str(exc)})
 
     @app.exception_handler(ServiceUnavailable)
     async def _unavailable(_request: Request, exc: ServiceUnavailable):

@@ -139,13 +139,7 @@ class JobService:
         file = getattr(bridge, "file", None)
         if file is None:
             return bridge
-        root = self.modes_dir.resolve()
-        path = (root / file).resolve()
-        if root not in path.parents:  # (an absolute path inside it, as a stored job has, is fine)
-            raise InputError(f"{field}.file", "must name a file inside the service's modes directory "
-                             "(<data_dir>/modes), relative to it")
-        if not path.is_file():
-            raise InputError(f"{field}.file", f"no modes file {path.relative_to(root)} in the modes directory")
+        path = confine_path(self.modes_dir, file, f"{field}.file", "modes file", "modes")
         return bridge.model_copy(update={"file": str(path)})
 
     def confined(self, case: CaseSchema, prefix: str = "", touch: bool = True) -> CaseSchema:
@@ -160,14 +154,8 @@ class JobService:
             update["bridge"] = self.confine_bridge(model.bridge, f"{prefix}identification.model.bridge")
         if model.file is not None:
             # A calibrated model file named over the web must lie in the service's models directory.
-            root = self.models_dir.resolve()
-            path = (root / model.file).resolve()
-            if root not in path.parents:
-                raise InputError(f"{prefix}identification.model.file", "must name a file inside the service's "
-                                 "models directory (<data_dir>/models), relative to it")
-            if not path.is_file():
-                raise InputError(f"{prefix}identification.model.file",
-                                 f"no calibrated model file {path.relative_to(root)} in the models directory")
+            path = confine_path(self.models_dir, model.file, f"{prefix}identification.model.file",
+                                "calibrated model file", "models")
             if touch:
                 _touch(path)  # a model in use is kept by retention, which counts from its last use
             update["file"] = str(path)
@@ -341,6 +329,11 @@ class JobService:
         value, exc = self.outcome(future)
         if isinstance(exc, WorkerDied):
             raise ServiceUnavailable(str(exc))
+        if isinstance(exc, (ArithmeticError, RuntimeError)) and not isinstance(exc, ServiceUnavailable):
+            # The engine's numerics gave up on a bridge the schema's bounds let through (an eigen-solve
+            # that did not converge, say): the bridge is the input to blame, not the service.
+            raise InputError("bridge", f"the modes of this bridge could not be computed "
+                             f"({self.redact(str(exc)) or 'a numerical failure'}); check its numbers") from None
         if exc is not None:
             raise exc
         data = value
@@ -430,6 +423,36 @@ class JobService:
             except FileNotFoundError:  # deleted meanwhile
                 continue
         return removed
+
+
+#: Longest file name a case may give (a name component; most file systems allow 255 bytes).
+MAX_NAME_BYTES = 255
+
+
+def confine_path(directory: Path, file: str, field: str, what: str, sub: str) -> Path:
+    """``file`` resolved inside ``directory`` and naming a regular file there; else an :class:`InputError`
+    at ``field`` (a name with a NUL byte or a control character, a name component over
+    :data:`MAX_NAME_BYTES`, a path leaving the directory, no such file).
+
+    An absolute path inside the directory is fine (a stored job holds one).
+    """
+    if any(ord(c) < 32 or ord(c) == 127 for c in file):
+        raise InputError(field, "a file name must not contain a NUL byte or control characters")
+    if any(len(part.encode("utf-8", "surrogatepass")) > MAX_NAME_BYTES for part in file.split("/")):
+        raise InputError(field, f"a file name (each part of the path) must be at most {MAX_NAME_BYTES} bytes")
+    root = directory.resolve()
+    try:
+        path = (root / file).resolve()
+        inside = root in path.parents  # (an absolute path inside it, as a stored job has, is fine)
+        exists = inside and path.is_file()
+    except (OSError, ValueError, UnicodeError):  # too long a path in all, a surrogate, a symlink loop ...
+        raise InputError(field, f"not a usable file name in the {sub} directory (<data_dir>/{sub})") from None
+    if not inside:
+        raise InputError(field, f"must name a file inside the service's {sub} directory (<data_dir>/{sub}), "
+                         "relative to it")
+    if not exists:
+        raise InputError(field, f"no {what} {path.relative_to(root)} in the {sub} directory")
+    return path
 
 
 def _touch(path: Path) -> None:

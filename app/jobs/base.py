@@ -19,6 +19,7 @@ import abc
 from typing import TYPE_CHECKING, ClassVar
 
 from .. import tasks
+from ..errors import FilesMissing
 
 if TYPE_CHECKING:
     from ..service import JobService
@@ -92,8 +93,12 @@ class JobKind(abc.ABC):
         (directory / MEASUREMENTS_FILE).write_text(csv_text, encoding="utf-8")
 
     def measurements(self, job_id: str) -> str:
-        """The records kept by :meth:`keep_measurements`."""
-        return (self.service.job_dir(job_id) / MEASUREMENTS_FILE).read_text(encoding="utf-8")
+        """The records kept by :meth:`keep_measurements` (:class:`~app.errors.FilesMissing` if they are gone)."""
+        try:
+            return (self.service.job_dir(job_id) / MEASUREMENTS_FILE).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            raise FilesMissing(f"the records job {job_id} was submitted with ({MEASUREMENTS_FILE}) are missing or "
+                               "damaged; submit them again") from None
 
 
 _KINDS: dict[str, type[JobKind]] = {}

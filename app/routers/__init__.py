@@ -7,10 +7,12 @@ the route appends that path to the error's ``loc``, so ``detail[*].loc`` always 
 """
 from __future__ import annotations
 
+import json
 import re
 
 from fastapi.exceptions import RequestValidationError
 from fastapi.routing import APIRoute
+from pydantic import ValidationError
 
 _FIELD_PREFIX = re.compile(r"^(?:Value error, )?([A-Za-z_]\w*(?:\.\w+)*): ")
 
@@ -45,3 +47,22 @@ class FieldLocRoute(APIRoute):
                                              endpoint_ctx=getattr(exc, "endpoint_ctx", None)) from None
 
         return route_handler
+
+
+def form_json(text: str, schema, field: str):
+    """A multipart form's JSON text field validated by ``schema`` (a 422 at ``body.<field>...``).
+
+    Text that is no JSON, nested too deeply for the parser, or holding an integer too long to read
+    (Python's 4300 digits) is a 422 at ``body.<field>`` saying which.
+    """
+    try:
+        return schema.model_validate(json.loads(text))
+    except json.JSONDecodeError as exc:
+        msg = f"not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
+    except RecursionError:
+        msg = "not valid JSON here: nested too deeply"
+    except ValidationError as exc:
+        raise RequestValidationError([{**e, "loc": ("body", field, *e["loc"])} for e in exc.errors()]) from None
+    except ValueError as exc:  # an integer literal over Python's digit limit
+        msg = "not valid JSON here: a number has too many digits" if "digits" in str(exc) else "not valid JSON"
+    raise RequestValidationError([{"loc": ("body", field), "msg": msg, "type": "json_invalid"}])

@@ -66,9 +66,15 @@ def _json(data: bytes) -> Response:
              responses={**ERRORS, 200: {"model": Modes}})
 async def modes(req: ModesRequest, request: Request, service: ServiceDep) -> Response:
     bridge_data = _bridge(req, service)
-    data = await service.compute("modes", {"bridge": bridge_data, "grid": req.grid.model_dump()}, tasks.modes_task,
-                                 bridge_data, req.grid.nx, req.grid.ny, service.limits.as_dict(),
-                                 is_disconnected=request.is_disconnected)
+    try:
+        data = await service.compute("modes", {"bridge": bridge_data, "grid": req.grid.model_dump()},
+                                     tasks.modes_task, bridge_data, req.grid.nx, req.grid.ny,
+                                     service.limits.as_dict(), is_disconnected=request.is_disconnected)
+    except ValueError as exc:  # a modes file that does not read, a bridge the engine refuses
+        if hasattr(exc, "field"):
+            raise
+        raise HTTPException(422, [{"loc": ["body", "bridge"], "msg": service.redact(str(exc)),
+                                   "type": "value_error"}]) from None
     return _json(data)
 
 

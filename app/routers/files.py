@@ -42,14 +42,29 @@ def _checked_name(name: str) -> str:
 _described: dict[tuple, dict] = {}  # (path, size, mtime) → its description: a listing reads each file once
 
 
+def _inspect(path: Path, suffix: str) -> dict:
+    """:func:`inspect_modes_file`, with every way a file can fail to read as a :class:`ValueError` (a
+    damaged archive, JSON nested too deeply for the parser, a truncated array ...)."""
+    try:
+        return inspect_modes_file(path)
+    except CaseError as exc:
+        raise ValueError(f"{exc.field.removeprefix('bridge.modes.')}: {exc.message}") from None
+    except RecursionError:
+        raise ValueError("nested too deeply to read") from None
+    except (ValueError, OSError):
+        raise
+    except Exception:  # noqa: BLE001 - a parser's own error on a damaged file (BadZipFile, EOFError, ...)
+        raise ValueError(f"the file cannot be read as {suffix.lstrip('.').upper()} (damaged or truncated)") from None
+
+
 def _describe(path: Path, redact=str) -> dict:
     stat = path.stat()
     key = (str(path), stat.st_size, stat.st_mtime_ns)
     if key not in _described:
         row = {"name": path.name, "size_bytes": stat.st_size}
         try:
-            row.update(inspect_modes_file(path))
-        except (CaseError, ValueError, OSError) as exc:
+            row.update(_inspect(path, path.suffix.lower()))
+        except (ValueError, OSError) as exc:
             row["error"] = redact(str(exc))  # (no server paths, no file contents)
         if len(_described) > 256:
             _described.clear()
@@ -66,6 +81,28 @@ def list_modes(service: ServiceDep) -> list[dict]:
             if p.is_file() and p.suffix.lower() in SUFFIXES and not p.name.startswith(".")]
 
 
+def _place(tmp: str, target: Path) -> bool:
+    """Move a checked upload to its name only if that name is free (False if it is taken)."""
+    try:
+        os.link(tmp, target)  # atomic and exclusive: one of two uploads of the same name wins
+    except FileExistsError:
+        return False
+    except OSError:  # a file system without hard links: create exclusively and copy
+        try:
+            with open(target, "xb") as out, open(tmp, "rb") as src:
+                out.write(src.read())
+        except FileExistsError:
+            return False
+    return True
+
+
+def _same(target: Path, raw: bytes) -> bool:
+    try:
+        return target.is_file() and target.read_bytes() == raw
+    except OSError:
+        return False
+
+
 @router.post("", status_code=201, summary="Upload a modes file (NPZ, JSON or CSV; docs/modal-format.md)")
 def upload_modes(service: ServiceDep, settings: SettingsDep,
                  file: UploadFile = File(description="The modes file"),
@@ -77,21 +114,25 @@ def upload_modes(service: ServiceDep, settings: SettingsDep,
     root = service.modes_dir
     root.mkdir(parents=True, exist_ok=True)
     target = root / name
-    if target.exists():
-        if target.read_bytes() == raw:
+    taken = HTTPException(409, f"name: a different modes file {name!r} exists; choose another name")
+    if os.path.lexists(target):
+        if _same(target, raw):
             return _describe(target)
-        raise HTTPException(409, f"name: a different modes file {name!r} exists; choose another name")
-    # Checked under a temporary name in the same directory, then moved into place whole.
+        raise taken
+    # Checked under a temporary name in the same directory, then linked into place whole, only if the
+    # name is still free (two uploads of one name at once: one is stored, the other is a 409).
     fd, tmp = tempfile.mkstemp(prefix=".upload-", suffix=Path(name).suffix, dir=root)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(raw)
         try:
-            info = inspect_modes_file(Path(tmp))
-        except (CaseError, ValueError) as exc:
-            what = f"{exc.field.removeprefix('bridge.modes.')}: {exc.message}" if isinstance(exc, CaseError) else str(exc)
-            raise _refuse("file", service.redact(f"not a valid modes file: {what}".replace(tmp, name))) from None
-        os.replace(tmp, target)
+            info = _inspect(Path(tmp), Path(name).suffix.lower())
+        except ValueError as exc:
+            raise _refuse("file", service.redact(f"not a valid modes file: {exc}".replace(tmp, name))) from None
+        if not _place(tmp, target):
+            if _same(target, raw):
+                    return _describe(target)
+            raise taken
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -3,11 +3,9 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 
 from fastapi import APIRouter, File, Form, HTTPException, Response, UploadFile
 from fastapi.exceptions import RequestValidationError
-from pydantic import ValidationError
 
 from core import CaseError
 from core import read_records
@@ -15,7 +13,7 @@ from core import read_records
 from ..api_models import CREATED, ERRORS, Job
 from ..deps import ServiceDep, SettingsDep
 from ..schemas import CaseSchema
-from . import FieldLocRoute
+from . import FieldLocRoute, form_json
 from .jobs import _created
 
 router = APIRouter(prefix="/api", tags=["identify"], route_class=FieldLocRoute, responses=ERRORS)
@@ -23,16 +21,7 @@ router = APIRouter(prefix="/api", tags=["identify"], route_class=FieldLocRoute, 
 
 def _case_and_records(settings, case: str, measurements: UploadFile) -> tuple[CaseSchema, str]:
     """The multipart form's case (validated) and measurements CSV text (checked now, not in the job)."""
-    try:
-        case_model = CaseSchema.model_validate(json.loads(case))
-    except json.JSONDecodeError as exc:
-        raise RequestValidationError([{"loc": ("body", "case"), "msg": f"not valid JSON: {exc.msg}",
-                                       "type": "json_invalid"}]) from None
-    except RecursionError:
-        raise RequestValidationError([{"loc": ("body", "case"), "msg": "nested too deeply",
-                                       "type": "json_invalid"}]) from None
-    except ValidationError as exc:
-        raise RequestValidationError([{**e, "loc": ("body", "case", *e["loc"])} for e in exc.errors()]) from None
+    case_model = form_json(case, CaseSchema, "case")
     raw = measurements.file.read(settings.max_upload_bytes + 1)
     if len(raw) > settings.max_upload_bytes:
         raise HTTPException(413, f"measurements: larger than {settings.max_upload_bytes} bytes")

@@ -9,6 +9,7 @@ from fastapi.responses import FileResponse, StreamingResponse
 
 from ..api_models import CASE_RESULT, CONFLICT, CREATED, ERRORS, NOT_FOUND, Job, JobPage
 from ..deps import ServiceDep
+from ..errors import FilesMissing
 from core import csv_rows, read_npz
 from ..schemas import CaseSchema, StudyRequestSchema, SweepSchema
 from ..jobs.sweep import CasePending, CaseResultChanged, CaseUnavailable
@@ -92,7 +93,11 @@ def _result_response(path_json, path_npz, fmt: str, filename: str):
         return FileResponse(path_json, media_type="application/json")
     if fmt == "npz":
         return FileResponse(path_npz, media_type="application/octet-stream", filename=f"{filename}.npz")
-    return StreamingResponse(csv_rows(read_npz(path_npz)), media_type="text/csv",
+    try:
+        arrays = read_npz(path_npz)
+    except Exception:  # noqa: BLE001 - a damaged archive (BadZipFile, EOFError, a bad array header ...)
+        raise FilesMissing("the result files of this job are damaged; run it again") from None
+    return StreamingResponse(csv_rows(arrays), media_type="text/csv",
                              headers={"Content-Disposition": f'attachment; filename="{filename}.csv"'})
 
 

@@ -18,6 +18,7 @@ from core import write_json_atomic
 
 from ..api_models import ERRORS, NOT_FOUND, Problem
 from ..deps import ServiceDep
+from ..errors import FilesMissing
 from ..schemas import CALIBRATED_MODEL_SCHEMA
 from . import FieldLocRoute
 
@@ -127,8 +128,11 @@ def save_calibrated_model(job_id: str, service: ServiceDep) -> dict:
         raise HTTPException(409, f"job {job_id} is a {job.kind} job, not a calibration")
     if job.status != "successful":
         raise HTTPException(409, f"calibration {job_id} is {job.status}; it has no model to save")
-    doc = json.loads(service.result_file(job_id).read_text(encoding="utf-8"))
-    if doc.get("schema") != CALIBRATED_MODEL_SCHEMA:
+    try:
+        doc = json.loads(service.result_file(job_id).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        raise FilesMissing(f"the result file of calibration {job_id} is missing or damaged; run it again") from None
+    if not isinstance(doc, dict) or doc.get("schema") != CALIBRATED_MODEL_SCHEMA:
         raise HTTPException(409, f"calibration {job_id} did not write a calibrated model file")
     name = f"calibration-{job_id[:12]}.json"
     # Which job and when, for the listing (a loader reads only the model's own keys). The same job always

@@ -3,20 +3,17 @@ record (``POST /api/wim`` by a stream job's id, ``POST /api/wim/records`` with a
 and the files the dashboard draws. The work is in :mod:`app.jobs.stream` and :mod:`app.jobs.wim`."""
 from __future__ import annotations
 
-import json
 from typing import Literal
 
 from fastapi import APIRouter, File, Form, HTTPException, Path, Response, UploadFile
-from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
-from pydantic import ValidationError
 
 from ..api_models import CREATED, ERRORS, NOT_FOUND, Job
 from ..deps import ServiceDep, SettingsDep
 from ..schemas.streams import StreamRequestSchema, WimOptionsSchema, WimRequestSchema
 from ..schemas.wim import WimCaseSchema
 from ..wim_views import vehicle_forces
-from . import FieldLocRoute
+from . import FieldLocRoute, form_json
 from .jobs import _created, _job
 
 router = APIRouter(prefix="/api", tags=["traffic"], route_class=FieldLocRoute, responses=ERRORS)
@@ -47,17 +44,6 @@ def submit_wim(request: WimRequestSchema, service: ServiceDep, response: Respons
     return _created(service.submit("wim", request), response)
 
 
-def _form_json(text: str, schema, field: str):
-    """A multipart form's JSON text field validated by ``schema`` (a 422 at ``body.<field>...``)."""
-    try:
-        return schema.model_validate(json.loads(text))
-    except (json.JSONDecodeError, RecursionError) as exc:
-        msg = f"not valid JSON: {exc.msg}" if isinstance(exc, json.JSONDecodeError) else "nested too deeply"
-        raise RequestValidationError([{"loc": ("body", field), "msg": msg, "type": "json_invalid"}]) from None
-    except ValidationError as exc:
-        raise RequestValidationError([{**e, "loc": ("body", field, *e["loc"])} for e in exc.errors()]) from None
-
-
 @router.post("/wim/records", response_model=Job, status_code=201, responses=CREATED, operation_id="submit_wim_records",
              summary="Weigh the traffic of a record file (multipart: installation JSON text + measurements CSV or "
                      "HDF5 + options JSON text)")
@@ -68,8 +54,8 @@ def submit_wim_records(service: ServiceDep, settings: SettingsDep, response: Res
                                                        "(docs/measurements-format.md)"),
                        options: str = Form("{}", description="WimOptions (JSON text): window, overlap, "
                                                              "model_uncertainty, limits")):
-    installation = _form_json(case, WimCaseSchema, "case")
-    opts = _form_json(options, WimOptionsSchema, "options")
+    installation = form_json(case, WimCaseSchema, "case")
+    opts = form_json(options, WimOptionsSchema, "options")
     raw = measurements.file.read(settings.max_upload_bytes + 1)
     if len(raw) > settings.max_upload_bytes:
         raise HTTPException(413, f"measurements: larger than {settings.max_upload_bytes} bytes "

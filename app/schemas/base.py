@@ -17,6 +17,17 @@ def _refuse_subnormal(key, value) -> None:
                              f"{sys.float_info.min:.4g}")
 
 
+def _refuse_surrogate(key, value) -> None:
+    """A lone surrogate (``"\\ud800"`` in JSON text) is no character: refused in any string."""
+    values = value if isinstance(value, list) else [value]
+    for v in values[:100_000]:
+        if isinstance(v, str) and not v.isascii():
+            try:
+                v.encode("utf-8")
+            except UnicodeEncodeError:
+                raise ValueError(f"{key}: not valid Unicode text (a lone surrogate, such as \\ud800)") from None
+
+
 def _json_types(annotation) -> set:
     """The scalar Python types a field annotation admits (Literal values count as their type)."""
     import typing
@@ -60,6 +71,7 @@ class _Model(BaseModel):
         if isinstance(data, dict):
             for key, value in data.items():
                 _refuse_subnormal(key, value)
+                _refuse_surrogate(key, value)
                 field = cls.model_fields.get(key)
                 if field is None or value is None:
                     continue

@@ -8,18 +8,19 @@ from pydantic import Field, model_validator
 from core import BeamSpec, ModalFileSpec, PlateSpec, SoftenedZone
 
 from .base import DampingRatio, _Model
+from .limits import LIMITS, bounded, check_ratio
 
-Stiffness = Annotated[float, Field(ge=0, le=1e16, allow_inf_nan=False)]
-Bearing = Annotated[float, Field(gt=0, le=1e16, allow_inf_nan=False)]
+Stiffness = Annotated[float, Field(**LIMITS["rotational_stiffness"].field_kwargs())]
+Bearing = Annotated[float, Field(**LIMITS["bearing_stiffness"].field_kwargs())]
 
 
 class SoftenedZoneSchema(_Model):
     """A stretch of the span whose bending stiffness is ``factor`` times the rest's (a cracked or
     stiffened part of the deck: a truth the identification model does not know)."""
     __qualname__ = "SoftenedZone"  # the name the API and error messages use
-    start: float = Field(ge=0, le=500, description="Where the zone starts along x (m)")
-    end: float = Field(gt=0, le=500, description="Where it ends (m), after start and at most the span")
-    factor: float = Field(gt=0, le=10, description="Bending stiffness in the zone over that outside it, 0 < factor ≤ 10")
+    start: float = bounded("zone_position", description="Where the zone starts along x (m)")
+    end: float = bounded("zone_position", description="Where it ends (m), after start and at most the span")
+    factor: float = bounded("zone_factor", description="Bending stiffness in the zone over that outside it")
 
     @model_validator(mode="after")
     def _order(self):
@@ -29,6 +30,11 @@ class SoftenedZoneSchema(_Model):
 
     def to_core(self) -> SoftenedZone:
         return SoftenedZone(start_m=self.start, end_m=self.end, factor=self.factor)
+
+
+def _values(value) -> list[float]:
+    """The values of a one-or-pair field (none for null)."""
+    return [] if value is None else list(value) if isinstance(value, (list, tuple)) else [value]
 
 
 def _pair(value):
@@ -41,13 +47,14 @@ class BeamBridgeSchema(_Model):
     __qualname__ = "BeamBridge"  # the name the API and error messages use
 
     kind: Literal["beam"]
-    length: float = Field(gt=0, le=500, description="Span (m), 0 < length ≤ 500")
-    flexural_rigidity: float = Field(gt=0, allow_inf_nan=False, description="EI (N·m²), > 0")
-    mass_per_length: float = Field(gt=0, allow_inf_nan=False, description="μ (kg/m), > 0")
+    length: float = bounded("span", description="Span (m)")
+    flexural_rigidity: float = bounded("flexural_rigidity", description="EI (N·m²)")
+    mass_per_length: float = bounded("mass_per_length", description="μ (kg/m)")
     damping_ratio: DampingRatio = 0.02
     n_modes: int = Field(10, ge=1, le=500, description="Modes kept, 1..500")
-    bottom_fibre_distance: float | None = Field(
-        None, gt=0, description="Neutral axis to bottom fibre (m); needed for strain (else strain is null)")
+    bottom_fibre_distance: float | None = bounded(
+        "bottom_fibre_distance", None, description="Neutral axis to bottom fibre (m); needed for strain (else strain is "
+        "null)")
     support_rotational_stiffness: Stiffness | Annotated[list[Stiffness], Field(min_length=2, max_length=2)] = Field(
         0.0, description="Rotational restraint at each end (N·m/rad): one value for both or [at x = 0, at x = length]; "
                          "0 pinned (closed-form modes), about 1e6·EI/length or more fixed; any restraint, bearing "
@@ -58,6 +65,9 @@ class BeamBridgeSchema(_Model):
 
     @model_validator(mode="after")
     def _options(self):
+        for k in _values(self.bearing_stiffness):
+            check_ratio("beam_bearing", k * self.length ** 3 / self.flexural_rigidity, "bearing_stiffness",
+                        "the bearing's stiffness relative to the beam's, k·L³/EI,")
         if self.softened_zone is not None and self.softened_zone.end > self.length:
             raise ValueError("softened_zone.end: must be at most the span (length)")
         if self.has_options and self.n_modes > 100:
@@ -87,11 +97,11 @@ class PlateBridgeSchema(_Model):
     __qualname__ = "PlateBridge"  # the name the API and error messages use
 
     kind: Literal["plate"]
-    length: float = Field(gt=0, le=500, description="Span along x (m), 0 < length ≤ 500")
-    width: float = Field(gt=0, le=100, description="Width along y (m), 0 < width ≤ 100")
-    thickness: float = Field(gt=0, le=10, description="Slab thickness (m), 0 < thickness ≤ 10")
-    density: float = Field(gt=0, le=1e5, description="Mass density (kg/m³)")
-    elastic_modulus: float = Field(gt=0, allow_inf_nan=False, description="Young's modulus E (Pa)")
+    length: float = bounded("span", description="Span along x (m)")
+    width: float = bounded("deck_width", description="Width along y (m)")
+    thickness: float = bounded("thickness", description="Slab thickness (m)")
+    density: float = bounded("density", description="Mass density (kg/m³)")
+    elastic_modulus: float = bounded("elastic_modulus", description="Young's modulus E (Pa)")
     poisson_ratio: float = Field(0.15, ge=0, lt=0.5, description="Poisson's ratio, 0 ≤ ν < 0.5")
     damping_ratio: DampingRatio = 0.02
     n_modes: int = Field(20, ge=1, le=300, description="Modes kept, 1..300")
@@ -110,6 +120,17 @@ class PlateBridgeSchema(_Model):
 
     @model_validator(mode="after")
     def _spec(self):
+        check_ratio("plate_aspect", self.length / self.width, "width", "the slab's length over its width")
+        aspect = (self.length / self.mesh.nx) / (self.width / self.mesh.ny)
+        check_ratio("element_aspect", aspect, "mesh", "an element's length over its width, (length / nx) / "
+                    "(width / ny),")
+        rigidity = self.elastic_modulus * self.thickness ** 3 / (12 * (1 - self.poisson_ratio ** 2))
+        for k in _values(self.bearing_stiffness):
+            check_ratio("plate_bearing", k * self.length ** 3 / rigidity, "bearing_stiffness",
+                        "the bearing's stiffness relative to the slab's, k·L³/D,")
+        for k in _values(self.support_rotational_stiffness):
+            check_ratio("plate_restraint", k * self.length / rigidity, "support_rotational_stiffness",
+                        "the edges' restraint relative to the slab's stiffness, k·L/D,")
         self.to_core()  # the engine's own checks (e.g. enough elements for the modes asked): a ValueError
         return self
 
@@ -141,7 +162,7 @@ class ModalFileBridgeSchema(_Model):
     kind: Literal["modal"]
     file: str = Field(description="Path to the modes file (.npz, .json or .csv)")
     damping_ratio: DampingRatio = Field(0.02, description="Used for modes the file gives no damping for")
-    n_modes: int | None = Field(None, ge=1, description="Use only the first n modes")
+    n_modes: int | None = Field(None, ge=1, le=LIMITS["modes_from_file"].hi, description="Use only the first n modes")
 
     def to_core(self) -> ModalFileSpec:
         return ModalFileSpec(file=self.file, damping_ratio=self.damping_ratio, n_modes=self.n_modes)

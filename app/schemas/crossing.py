@@ -9,12 +9,13 @@ from core import (DEFAULT_PATCH, ContactPatch, RoughnessSpec, SolverSettings, St
                   roughness_coefficient)
 
 from .base import _Model
+from .limits import bounded, each
 
 
 class RoadProfileSchema(_Model):
     __qualname__ = "RoadProfile"  # the name the API and error messages use
-    x: list[float] = Field(min_length=2, description="Positions along the road (m), strictly increasing")
-    elevation: list[float] = Field(min_length=2, description="Elevation (m, upward positive)")
+    x: list[each("profile_x")] = Field(min_length=2, description="Positions along the road (m), strictly increasing")
+    elevation: list[each("profile_elevation")] = Field(min_length=2, description="Elevation (m, upward positive)")
 
 
 class RoadSchema(_Model):
@@ -68,8 +69,8 @@ class ContactPatchSchema(_Model):
     """A wheel's tyre contact rectangle (default: the AASHTO LRFD design tyre, 0.25 m × 0.50 m)."""
     __qualname__ = "ContactPatch"  # the name the API and error messages use
 
-    length: float = Field(DEFAULT_PATCH.length_m, gt=0, le=2.0, description="Along the travel direction (m), 0 < l ≤ 2")
-    width: float = Field(DEFAULT_PATCH.width_m, gt=0, le=2.0, description="Across the deck (m), 0 < w ≤ 2")
+    length: float = bounded("patch_size", DEFAULT_PATCH.length_m, description="Along the travel direction (m)")
+    width: float = bounded("patch_size", DEFAULT_PATCH.width_m, description="Across the deck (m)")
 
     def to_core(self) -> ContactPatch:
         return ContactPatch(length_m=self.length, width_m=self.width)
@@ -85,7 +86,7 @@ def _patch(spec: "ContactPatchSchema | None") -> ContactPatch | None:
 
 class SolverSchema(_Model):
     __qualname__ = "Solver"  # the name the API and error messages use
-    time_step: float = Field(0.001, gt=0, le=0.1, description="Time step (s), 0 < dt ≤ 0.1")
+    time_step: float = bounded("time_step", 0.001, description="Time step (s)")
     integrator: Literal["rk4", "newmark"] = Field(
         "rk4", description="'rk4' (the paper's; conditionally stable) or 'newmark' (average acceleration)")
     free_vibration_time: float = Field(0.0, ge=0, le=60, description="Time simulated after the last axle leaves (s)")

@@ -8,6 +8,7 @@ from pydantic import Field, model_validator
 from core import IdentificationSettings, NoiseSpec, describe_strategies, strategy_names
 
 from .base import _Model
+from .limits import each
 from .crossing import _PATCH_TEXT, ContactPatchSchema, _patch
 from .field import IdentificationModelSchema
 
@@ -69,7 +70,7 @@ class IdentificationSchema(_Model):
         "full", description="Bridge inertia term: 'none' (conventional B-WIM), 'full' (whole-bridge accelerations "
                             "of the simulation: the paper's idealisation), 'sensors' (from accelerometers)")
     accelerometers: list[str] = Field(default_factory=list, description="Stations with accelerometers ('sensors')")
-    regularization: Annotated[float, Field(ge=0)] | Literal["auto", "gcv", "lcurve"] = Field(
+    regularization: each("regularization") | Literal["auto", "gcv", "lcurve"] = Field(
         "auto", description="Dimensionless weight ≥ 0, or 'gcv' / 'lcurve' / 'auto' (= GCV)")
     noise: NoiseSchema = NoiseSchema()
     influence: Literal["auto", "static", "modal"] = Field(

@@ -8,16 +8,17 @@ from pydantic import Field, model_validator
 from core import DEFAULT_HALF_CAR, DEFAULT_TRUCK, MovingForce, QuarterCar, RigidBodyVehicle, SDOFVehicle
 
 from ..budget import MAX_AXLES
-from .base import Positive, _Model
+from .base import _Model
+from .limits import bounded, each
 
 
 class _Placement(_Model):
-    speed: float = Field(gt=0, le=100, description="Speed at t = 0 (m/s), 0 < speed ≤ 100")
-    lateral_position: float = Field(0.0, description="y of the vehicle's centre line (m)")
-    start_position: float = Field(
-        0.0, ge=-1000, le=1000, description="x of the front axle at t = 0 (m); negative = on the approach")
+    speed: float = bounded("speed", description="Speed at t = 0 (m/s)")
+    lateral_position: float = bounded("position", 0.0, description="y of the vehicle's centre line (m)")
+    start_position: float = bounded(
+        "position", 0.0, description="x of the front axle at t = 0 (m); negative = on the approach")
     acceleration: float = Field(0.0, ge=-10, le=10, description="Constant acceleration (m/s²), |a| ≤ 10")
-    track: float | None = Field(None, gt=0, le=5, description="Wheel spacing across each axle (m)")
+    track: float | None = bounded("track", None, description="Wheel spacing across each axle (m)")
 
     def _placement(self) -> dict:
         return dict(speed_m_s=self.speed, lateral_position_m=self.lateral_position,
@@ -30,7 +31,7 @@ class ForceVehicleSchema(_Placement):
     __qualname__ = "ForceVehicle"  # the name the API and error messages use
 
     kind: Literal["force"]
-    load: float = Field(gt=0, allow_inf_nan=False, description="Force (N, downward), > 0")
+    load: float = bounded("load", description="Force (N, downward)")
 
     def to_core(self) -> MovingForce:
         return MovingForce(load_n=self.load, **self._placement())
@@ -41,9 +42,9 @@ class SDOFVehicleSchema(_Placement):
     __qualname__ = "SDOFVehicle"  # the name the API and error messages use
 
     kind: Literal["sdof"]
-    mass: float = Field(gt=0, allow_inf_nan=False, description="Mass (kg), > 0")
-    stiffness: float = Field(gt=0, allow_inf_nan=False, description="Spring (N/m), > 0")
-    damping: float = Field(0.0, ge=0, allow_inf_nan=False, description="Damper (N·s/m), ≥ 0")
+    mass: float = bounded("vehicle_mass", description="Mass (kg)")
+    stiffness: float = bounded("vehicle_stiffness", description="Spring (N/m)")
+    damping: float = bounded("vehicle_damping", 0.0, description="Damper (N·s/m)")
 
     def to_core(self) -> SDOFVehicle:
         return SDOFVehicle(mass_kg=self.mass, stiffness_n_m=self.stiffness, damping_ns_m=self.damping,
@@ -55,12 +56,12 @@ class QuarterCarVehicleSchema(_Placement):
     __qualname__ = "QuarterCarVehicle"  # the name the API and error messages use
 
     kind: Literal["quarter_car"]
-    sprung_mass: Positive = Field(4500.0, description="Sprung mass (kg)")
-    unsprung_mass: Positive = Field(500.0, description="Unsprung (axle) mass (kg)")
-    suspension_stiffness: Positive = Field(1.0e6, description="Suspension spring (N/m)")
-    suspension_damping: float = Field(1.0e4, ge=0, description="Suspension damper (N·s/m)")
-    tyre_stiffness: Positive = Field(3.5e6, description="Tyre spring (N/m)")
-    tyre_damping: float = Field(2.0e3, ge=0, description="Tyre damper (N·s/m)")
+    sprung_mass: float = bounded("vehicle_mass", 4500.0, description="Sprung mass (kg)")
+    unsprung_mass: float = bounded("unsprung_mass", 500.0, description="Unsprung (axle) mass (kg)")
+    suspension_stiffness: float = bounded("vehicle_stiffness", 1.0e6, description="Suspension spring (N/m)")
+    suspension_damping: float = bounded("vehicle_damping", 1.0e4, description="Suspension damper (N·s/m)")
+    tyre_stiffness: float = bounded("vehicle_stiffness", 3.5e6, description="Tyre spring (N/m)")
+    tyre_damping: float = bounded("vehicle_damping", 2.0e3, description="Tyre damper (N·s/m)")
 
     def to_core(self) -> QuarterCar:
         return QuarterCar(sprung_mass_kg=self.sprung_mass, unsprung_mass_kg=self.unsprung_mass,
@@ -72,17 +73,22 @@ class QuarterCarVehicleSchema(_Placement):
 
 PerAxle = list[Annotated[float, Field(gt=0, allow_inf_nan=False)]]
 PerAxleDamping = list[Annotated[float, Field(ge=0, allow_inf_nan=False)]]
+# The same, bounded (docs/case-file.md, "Bounds"): per-axle masses, springs, dampers and spacings.
+Unsprung = list[each("unsprung_mass")]
+Springs = list[each("vehicle_stiffness")]
+Dampers = list[each("vehicle_damping")]
+Spacings = list[each("axle_spacing")]
 
 
 class _RigidBody(_Placement):
-    body_mass: Positive = Field(description="Body (sprung) mass (kg)")
-    pitch_inertia: Positive = Field(description="Body pitch inertia about its centre of gravity (kg·m²)")
-    cg_from_front: float = Field(ge=0, description="Centre of gravity behind the front axle (m)")
-    unsprung_masses: PerAxle = Field(description="One per axle (kg)")
-    suspension_stiffness: PerAxle = Field(description="One per axle (N/m)")
-    suspension_damping: PerAxleDamping = Field(description="One per axle (N·s/m)")
-    tyre_stiffness: PerAxle = Field(description="One per axle (N/m)")
-    tyre_damping: PerAxleDamping = Field(description="One per axle (N·s/m)")
+    body_mass: float = bounded("vehicle_mass", description="Body (sprung) mass (kg)")
+    pitch_inertia: float = bounded("pitch_inertia", description="Body pitch inertia about its centre of gravity (kg·m²)")
+    cg_from_front: float = bounded("cg_from_front", description="Centre of gravity behind the front axle (m)")
+    unsprung_masses: Unsprung = Field(description="One per axle (kg)")
+    suspension_stiffness: Springs = Field(description="One per axle (N/m)")
+    suspension_damping: Dampers = Field(description="One per axle (N·s/m)")
+    tyre_stiffness: Springs = Field(description="One per axle (N/m)")
+    tyre_damping: Dampers = Field(description="One per axle (N·s/m)")
 
     # Each kind defines ``_spacings()``: the axle spacings front to rear (m).
 
@@ -125,15 +131,15 @@ class HalfCarVehicleSchema(_RigidBody):
     __qualname__ = "HalfCarVehicle"  # the name the API and error messages use
 
     kind: Literal["half_car"]
-    axle_spacing: Positive = Field(_HALF["axle_spacings_m"][0], description="Front to rear axle (m)")
-    body_mass: Positive = Field(_HALF["body_mass_kg"], description="Body (sprung) mass (kg)")
-    pitch_inertia: Positive = Field(_HALF["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
-    cg_from_front: float = Field(_HALF["cg_from_front_m"], ge=0, description="CG behind the front axle (m)")
-    unsprung_masses: PerAxle = Field(_HALF["unsprung_masses_kg"], description="Front, rear (kg)")
-    suspension_stiffness: PerAxle = Field(_HALF["suspension_stiffness_n_m"], description="Front, rear (N/m)")
-    suspension_damping: PerAxleDamping = Field(_HALF["suspension_damping_ns_m"], description="Front, rear (N·s/m)")
-    tyre_stiffness: PerAxle = Field(_HALF["tyre_stiffness_n_m"], description="Front, rear (N/m)")
-    tyre_damping: PerAxleDamping = Field(_HALF["tyre_damping_ns_m"], description="Front, rear (N·s/m)")
+    axle_spacing: float = bounded("axle_spacing", _HALF["axle_spacings_m"][0], description="Front to rear axle (m)")
+    body_mass: float = bounded("vehicle_mass", _HALF["body_mass_kg"], description="Body (sprung) mass (kg)")
+    pitch_inertia: float = bounded("pitch_inertia", _HALF["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
+    cg_from_front: float = bounded("cg_from_front", _HALF["cg_from_front_m"], description="CG behind the front axle (m)")
+    unsprung_masses: Unsprung = Field(_HALF["unsprung_masses_kg"], description="Front, rear (kg)")
+    suspension_stiffness: Springs = Field(_HALF["suspension_stiffness_n_m"], description="Front, rear (N/m)")
+    suspension_damping: Dampers = Field(_HALF["suspension_damping_ns_m"], description="Front, rear (N·s/m)")
+    tyre_stiffness: Springs = Field(_HALF["tyre_stiffness_n_m"], description="Front, rear (N/m)")
+    tyre_damping: Dampers = Field(_HALF["tyre_damping_ns_m"], description="Front, rear (N·s/m)")
 
     def _spacings(self) -> list[float]:
         return [self.axle_spacing]
@@ -144,17 +150,17 @@ class TruckVehicleSchema(_RigidBody):
     __qualname__ = "TruckVehicle"  # the name the API and error messages use
 
     kind: Literal["truck"]
-    axle_spacings: PerAxle = Field(_TRUCK["axle_spacings_m"], min_length=1, max_length=MAX_AXLES - 1,
+    axle_spacings: Spacings = Field(_TRUCK["axle_spacings_m"], min_length=1, max_length=MAX_AXLES - 1,
                                    description=f"Distances between consecutive axles, front to rear (m); at most "
                                                f"{MAX_AXLES} axles")
-    body_mass: Positive = Field(_TRUCK["body_mass_kg"], description="Body (sprung) mass (kg)")
-    pitch_inertia: Positive = Field(_TRUCK["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
-    cg_from_front: float = Field(_TRUCK["cg_from_front_m"], ge=0, description="CG behind the front axle (m)")
-    unsprung_masses: PerAxle = Field(_TRUCK["unsprung_masses_kg"], description="One per axle (kg)")
-    suspension_stiffness: PerAxle = Field(_TRUCK["suspension_stiffness_n_m"], description="One per axle (N/m)")
-    suspension_damping: PerAxleDamping = Field(_TRUCK["suspension_damping_ns_m"], description="One per axle (N·s/m)")
-    tyre_stiffness: PerAxle = Field(_TRUCK["tyre_stiffness_n_m"], description="One per axle (N/m)")
-    tyre_damping: PerAxleDamping = Field(_TRUCK["tyre_damping_ns_m"], description="One per axle (N·s/m)")
+    body_mass: float = bounded("vehicle_mass", _TRUCK["body_mass_kg"], description="Body (sprung) mass (kg)")
+    pitch_inertia: float = bounded("pitch_inertia", _TRUCK["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
+    cg_from_front: float = bounded("cg_from_front", _TRUCK["cg_from_front_m"], description="CG behind the front axle (m)")
+    unsprung_masses: Unsprung = Field(_TRUCK["unsprung_masses_kg"], description="One per axle (kg)")
+    suspension_stiffness: Springs = Field(_TRUCK["suspension_stiffness_n_m"], description="One per axle (N/m)")
+    suspension_damping: Dampers = Field(_TRUCK["suspension_damping_ns_m"], description="One per axle (N·s/m)")
+    tyre_stiffness: Springs = Field(_TRUCK["tyre_stiffness_n_m"], description="One per axle (N/m)")
+    tyre_damping: Dampers = Field(_TRUCK["tyre_damping_ns_m"], description="One per axle (N·s/m)")
 
     def _spacings(self) -> list[float]:
         return list(self.axle_spacings)
