@@ -351,23 +351,23 @@ def _skill_lines(study: dict) -> list[str]:
     def cell(b):
         return "–" if not b["n"] else f"{b['mean']:.2f} / {b['median']:.2f} ({b['n']})"
 
-    out = ["", "Dynamic skill 1 − E_identified / E_constant (eq. 28; E_constant: a constant equal to the true static "
-           "load), best method, mean / median (n):", "",
+    out = ["", ("Dynamic skill 1 − E_identified / E_constant (eq. 28; E_constant: a constant equal to the true "
+                "static load), best method, mean / median (n):"), "",
            "| trucks | single axles | group totals | every axle |", "|---|---|---|---|",
            f"| all | {cell(sk['single_axle'])} | {cell(sk['group_total'])} | {cell(sk['axle'])} |"]
     out += [f"| {c} | {cell(b['single_axle'])} | {cell(b['group_total'])} | {cell(b['axle'])} |"
             for c, b in sk["by_class"].items()]
     cov = study.get("coverage") or {}
     if cov.get("gross_weight") is not None:
-        out += ["", f"95 % intervals on the static weights hold the truth for {100 * cov['gross_weight']:.0f} % of gross "
-                f"weights ({cov['n']['gross_weight']}), "
-                + (f"{100 * cov['group']:.0f} % of groups ({cov['n']['group']}), " if cov.get("group") is not None
-                   else "")
-                + f"{100 * cov['axle']:.0f} % of axle loads ({cov['n']['axle']})."]
+        groups = (f"{100 * cov['group']:.0f} % of groups ({cov['n']['group']}), " if cov.get("group") is not None
+                  else "")
+        out += ["", (f"95 % intervals on the static weights hold the truth for {100 * cov['gross_weight']:.0f} % of "
+                     f"gross weights ({cov['n']['gross_weight']}), {groups}{100 * cov['axle']:.0f} % of axle loads "
+                     f"({cov['n']['axle']}).")]
     lat = study.get("lateral_error_m") or {}
     if lat.get("n"):
-        out += ["", f"Lateral position given to the identification: {study['setting']['lateral'].replace('_', ' ')} "
-                f"(RMS error {lat['rms_error_m']:.3f} m, largest {lat['max_abs_error_m']:.3f} m)."]
+        out += ["", (f"Lateral position given to the identification: {study['setting']['lateral'].replace('_', ' ')} "
+                     f"(RMS error {lat['rms_error_m']:.3f} m, largest {lat['max_abs_error_m']:.3f} m).")]
     return out
 
 

@@ -344,8 +344,8 @@ def table2_markdown(result: dict) -> str:
         lines.append(f"| {name} | {axle} | {fmt(d['paper_percent'])} | {fmt(d['error_percent'])} | "
                      f"{fmt(d['best_error_percent'])} | {fmt(s['paper_percent'])} | {fmt(s['error_percent'])} | "
                      f"{fmt(s['best_error_percent'])} |")
-    lines += ["", "Dynamic skill 1 − E / E_constant (eq. 28; E_constant: a constant equal to the true static load; "
-              "1 is the true force, 0 no better than the static load), mean over the seeds:", "",
+    lines += ["", ("Dynamic skill 1 − E / E_constant (eq. 28; E_constant: a constant equal to the true static load; "
+                   "1 is the true force, 0 no better than the static load), mean over the seeds:"), "",
               "| Case | Axle | Deflection: paper's method | best | Strain: paper's method | best |",
               "|---|---|---|---|---|---|"]
     for name, axle in seen:
