@@ -11,7 +11,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from starlette.routing import compile_path
 from fastapi.staticfiles import StaticFiles
 
@@ -51,6 +51,16 @@ def _docs_assets() -> Path | None:
         return None
     path = Path(fastapi_offline.__file__).parent / "static"
     return path if (path / "swagger-ui-bundle.js").exists() else None
+
+
+#: What ReDoc's bundle loads from a CDN, and the local stand-in: an empty image (``img-src data:``).
+_CDN_LOGO = b"https://cdn.redoc.ly/redoc/logo-mini.svg"
+_NO_LOGO = b"data:image/svg+xml,%3Csvg xmlns='http://www.w3.org/2000/svg' width='1' height='1'/%3E"
+
+
+def local_redoc(bundle: bytes) -> bytes:
+    """ReDoc's bundle with nothing fetched from elsewhere (its logo replaced by an empty image)."""
+    return bundle.replace(_CDN_LOGO, _NO_LOGO)
 
 
 _REPR = reprlib.Repr()
@@ -159,6 +169,15 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
 
     docs = _docs_assets()
     if docs is not None:
+        redoc_js: list[bytes] = []
+
+        @app.get("/vendor/docs/redoc.standalone.js", include_in_schema=False)
+        def redoc_bundle() -> Response:
+            # ReDoc shows Redocly's logo from a CDN (which the content policy blocks): served without it.
+            if not redoc_js:
+                redoc_js.append(local_redoc((docs / "redoc.standalone.js").read_bytes()))
+            return Response(redoc_js[0], media_type="application/javascript")
+
         app.mount("/vendor/docs", StaticFiles(directory=docs), name="docs-assets")
 
         @app.get("/docs", include_in_schema=False)
@@ -166,7 +185,8 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
             return get_swagger_ui_html(openapi_url=app.openapi_url, title="axleload API",
                                        swagger_js_url="/vendor/docs/swagger-ui-bundle.js",
                                        swagger_css_url="/vendor/docs/swagger-ui.css",
-                                       swagger_favicon_url="/vendor/docs/favicon.png")
+                                       swagger_favicon_url="/vendor/docs/favicon.png",
+                                       swagger_ui_parameters={"validatorUrl": None})  # (no call to a validator)
 
         @app.get("/redoc", include_in_schema=False)
         def redoc() -> HTMLResponse:

@@ -151,3 +151,41 @@ def test_body_limit_is_enforced_while_reading(live):
     assert status == 413
     # Nothing of the refused upload was kept.
     assert not any((data_dir / "jobs").iterdir()) if (data_dir / "jobs").exists() else True
+
+
+@pytest.mark.parametrize("host", ["localhost:1@evil.example", "[::1].evil.example", "[::1]evil", "127.0.0.1:99999",
+                                  "localhost:8000:1", "[::1", "[zz::1]", "local host", "127.0.0.1.evil.example"])
+def test_host_headers_are_parsed_by_the_standard(api, host):
+    with api() as client:
+        resp = client.get("/api/jobs", headers={"host": host})
+        assert resp.status_code == 400 and "AXLELOAD_ALLOWED_HOSTS" in resp.json()["detail"], host
+        assert client.get("/api/health", headers={"host": "[::1]"}).status_code == 200
+
+
+def test_origin_is_compared_with_scheme_and_port_and_referer_counts(api, small_case):
+    with api() as client:
+        refused = ({"origin": "https://127.0.0.1"}, {"origin": "http://127.0.0.1:8080"},
+                   {"origin": "http://user@127.0.0.1"}, {"referer": "https://evil.example/page"},
+                   {"referer": "https://127.0.0.1/"}, {"referer": "not a url"},
+                   [("origin", "http://127.0.0.1"), ("origin", "http://127.0.0.1")],
+                   [("origin", "http://127.0.0.1"), ("origin", "https://evil.example")])
+        for headers in refused:
+            resp = client.post("/api/jobs", json=small_case(), headers=headers)
+            assert resp.status_code == 403, headers
+        assert client.get("/api/jobs").json()["total"] == 0
+        for headers in ({"origin": "http://127.0.0.1"}, {"origin": "http://127.0.0.1:80"},
+                        {"referer": "http://127.0.0.1/index.html"}, {}):
+            assert client.post("/api/jobs", json=small_case(), headers=headers).status_code == 201, headers
+
+
+def test_redoc_loads_nothing_from_elsewhere(api):
+    with api() as client:
+        page = client.get("/redoc")
+        policy = page.headers["content-security-policy"]
+        assert "default-src 'self'" in policy and "img-src 'self' data: blob:" in policy
+        bundle = client.get("/vendor/docs/redoc.standalone.js")
+        assert bundle.status_code == 200 and len(bundle.content) > 100_000
+        assert bundle.headers["content-type"].startswith("application/javascript")
+        assert b"cdn.redoc.ly" not in bundle.content and b"https://cdn" not in bundle.content
+        assert b"redocly logo" in bundle.content  # (the same bundle, its logo an inline image now)
+        assert '"validatorUrl": null' in client.get("/docs").text
