@@ -83,3 +83,15 @@ def test_skill_summary_by_part_and_class():
     assert sk["by_class"]["11"]["group_total"] == {"mean": None, "median": None, "n": 0}
     assert sk["by_class"]["12"]["single_axle"]["mean"] == pytest.approx(0.8)
     assert sk["by_class"]["12"]["axle"]["n"] == 6
+
+
+def test_table2_rows_carry_the_skill():
+    from core.studies.table2 import table2, table2_csv, table2_markdown
+
+    result = table2(seeds=(1,), workers=1)
+    rows = {(r["id"], r["response"], r["axle"]): r for r in result["rows"]}
+    base = rows[("baseline", "deflection", 0)]
+    assert base["best_dynamic_skill"] > 0.9 and base["best_dynamic_skill_per_seed"] == [base["best_dynamic_skill"]]
+    assert rows[("inertia-no", "deflection", 0)]["best_dynamic_skill"] < 0.5 < base["dynamic_skill"]
+    assert "dynamic_skill" not in table2_csv(result).splitlines()[0]  # the CSV's columns do not move
+    assert "| baseline | 0 | " in table2_markdown(result).split("Dynamic skill")[1]
