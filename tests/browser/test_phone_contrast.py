@@ -66,11 +66,17 @@ def phone_dark(browser, server):
 
 def covered(page, testid: str) -> dict:
     """Where the element is, and whether the top bar (or anything else) is drawn over its middle."""
-    return page.evaluate("""id => { const el = document.querySelector(`[data-testid="${id}"]`);
+    return covered_at(page, f'[data-testid="{testid}"]')
+
+
+def covered_at(page, selector: str) -> dict:
+    return page.evaluate("""sel => { const el = document.querySelector(sel);
         const r = el.getBoundingClientRect(); const bar = document.querySelector('.topbar').getBoundingClientRect();
         const top = document.elementFromPoint(r.left + Math.min(20, r.width / 2), r.top + r.height / 2);
+        const onTop = ['sticky', 'fixed'].includes(getComputedStyle(document.querySelector('.topbar')).position);
         return {top: r.top, bottom: r.bottom, barBottom: bar.bottom, visible: r.top >= 0 && r.bottom <= innerHeight,
-                hit: !!top && (el === top || el.contains(top)), focused: document.activeElement === el}; }""", testid)
+                clear: !onTop || r.top >= Math.max(0, bar.bottom) || r.bottom <= bar.top,
+                hit: !!top && (el === top || el.contains(top)), focused: document.activeElement === el}; }""", selector)
 
 
 def test_phone_focus_is_never_under_the_top_bar_and_headings_are_whole(phone_dark):
@@ -82,7 +88,10 @@ def test_phone_focus_is_never_under_the_top_bar_and_headings_are_whole(phone_dar
     page.wait_for_function("() => document.activeElement?.dataset.testid === 'results-job'")
     page.wait_for_timeout(800)  # the smooth scroll to the results ends
     where = covered(page, "results-job")
-    assert where["focused"] and where["visible"] and where["hit"], where
+    assert where["focused"] and where["visible"] and where["hit"] and where["clear"], where
+    # The panel the page scrolled to: its heading is in sight too (the 92 px bar covered it).
+    where = covered_at(page, "#results-section > h2")
+    assert where["visible"] and where["hit"] and where["clear"], where
     # An error's link moves focus to its field, deep in the form: in sight, not under the bar.
     board.allowed_console.append(r"status of 422")
     page.evaluate("window.scrollTo(0, document.body.scrollHeight)")
@@ -93,7 +102,7 @@ def test_phone_focus_is_never_under_the_top_bar_and_headings_are_whole(phone_dar
     link.click()
     page.wait_for_timeout(500)
     where = covered(page, "vehicle-0-speed")
-    assert where["focused"] and where["visible"] and where["hit"], where
+    assert where["focused"] and where["visible"] and where["hit"] and where["clear"], where
     board.el("vehicle-0-speed").fill("10")
     # Table headings: none has text cut off in its cell, none reaches past the screen where nothing scrolls.
     cut = page.evaluate("""() => [...document.querySelectorAll('table thead th, table caption')]
