@@ -54,6 +54,9 @@ MIN_VEHICLE_SHARE, MASK_RATIO, ECHO_S, MIN_GAP_M = 0.05, 6.0, 0.05, 2.0
 #: A light vehicle is looked for where the residual exceeds this share of the records' peak, and
 #: kept if it weighs this much (N) at least, with a speed inside the range; at most this many per window.
 LIGHT_ACTIVITY_SHARE, MIN_LIGHT_GROSS_N, MAX_LIGHT_VEHICLES = 0.03, 5000.0, 4
+#: A lone entry (one axle) more than this (s) from every entry of its lane's found vehicles is tried
+#: as a light vehicle, kept if it lowers the fit's residual by this share at least.
+LONE_ENTRY_S, LONE_ENTRY_GAIN = 0.1, 0.02
 
 
 def axle_stations_by_lane(installation: Installation) -> dict[int, list[str]]:
@@ -444,7 +447,9 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
        least squares of all the stations' records, the axle loads eliminated (variable
        projection, :meth:`_RecordsFit.refine`); implausible axles and vehicles dropped and the fit
        repeated (:func:`_refined`);
-    6. *light vehicles*: activity the found vehicles leave unexplained while none of them is on the
+    6. *light vehicles*: a lone entry no found vehicle of its lane explains is tried as a light
+       vehicle (two axles :data:`CAR_SPACING_M` apart, kept if the residual falls by
+       :data:`LONE_ENTRY_GAIN`); activity the found vehicles leave unexplained while none of them is on the
        span is a light vehicle (:func:`_light_vehicle`), kept if it weighs
        :data:`MIN_LIGHT_GROSS_N` at least; again, up to :data:`MAX_LIGHT_VEHICLES`.
 
@@ -504,25 +509,47 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
         trials, changed = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE, max_axle_spacing_m)
         if not changed:
             break
-    trials = [part for tr in trials for part in _split(tr, tr["v"], max_axle_spacing_m) if len(part["peaks"]) > 1]
+    parts = [part for tr in trials for part in _split(tr, tr["v"], max_axle_spacing_m)]
+    trials = [part for part in parts if len(part["peaks"]) > 1]
     if len(trials) > 1:
         _search_speeds(search, trials, speed_range, 1)
     fit = _RecordsFit(qs, dt, tables, track_m, entry_column, step=REFINE_STEP)
     trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width, lanes_y)
+
+    def with_light(trials: list[dict], light: dict, gain: float = 0.0) -> list[dict] | None:
+        """The trials with a light vehicle added and refined, if it stays one (a light vehicle more,
+        each light one weighing MIN_LIGHT_GROSS_N at least, its loads positive, its speed inside the
+        range) and the fit's residual falls by ``gain`` at least; else None."""
+        out = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width, lanes_y)
+        loads = fit.axle_loads(out)
+        if sum(bool(tr.get("light")) for tr in out) <= sum(bool(tr.get("light")) for tr in trials) or not all(
+                float(np.sum(w)) >= MIN_LIGHT_GROSS_N and np.all(w > 0)
+                and speed_range[0] * 1.02 < tr["v"] < speed_range[1] / 1.02
+                for tr, w in zip(out, loads) if tr.get("light")):
+            return None
+        return out if gain <= 0.0 or fit.solve(out) < (1.0 - gain) * fit.solve(trials) else None
+
+    # a lone entry no found vehicle of its lane explains: a light vehicle whose rear axle the entry
+    # gauge did not show (a car beside or just behind a truck, where the activity test cannot look)
+    for single in sorted((p for p in parts if len(p["peaks"]) == 1), key=lambda p: -float(p["heights"][0])):
+        t_entry, lane = float(single["peaks"][0]), single["lane"]
+        if any(abs(lanes_y[lane] - tr["y"]) <= min(abs(y - tr["y"]) for y in lanes_y) and np.any(np.abs(
+                fit.offsets(tr)[0] + (fit.offsets(tr)[1] + fit.entry_x(lane, tr["y"], tr["v"])) / tr["v"] - t_entry)
+                < LONE_ENTRY_S) for tr in trials):
+            continue
+        v = float(single["v"])
+        light = {"lane": lane, "y": lanes_y[lane], "t": t_entry - fit.entry_x(lane, lanes_y[lane], v) / v,
+                 "s": [CAR_SPACING_M], "v": v, "light": True}
+        light["v"] = fit.best_speed(trials + [light], len(trials), speed_range)
+        trials = with_light(trials, light, LONE_ENTRY_GAIN) or trials
     weigh_rows = [col[n] for n in installation.weigh_stations]
     sigma = noise_level(records[:, weigh_rows].sum(axis=1))
     for _ in range(MAX_LIGHT_VEHICLES):  # light vehicles one at a time, while activity is left unexplained
         light = _light_vehicle(fit, trials, weigh_rows, sigma, lanes_y, speed_range)
-        if light is None:
+        added = None if light is None else with_light(trials, light)
+        if added is None:
             break
-        with_light = _refined(fit, trials + [light], speed_range, max_axle_spacing_m, bands, width, lanes_y)
-        loads = fit.axle_loads(with_light)
-        if sum(bool(tr.get("light")) for tr in with_light) <= sum(bool(tr.get("light")) for tr in trials) or not all(
-                float(np.sum(w)) >= MIN_LIGHT_GROSS_N and np.all(w > 0)
-                and speed_range[0] * 1.02 < tr["v"] < speed_range[1] / 1.02
-                for tr, w in zip(with_light, loads) if tr.get("light")):
-            break
-        trials = with_light
+        trials = added
     misfit = 100.0 * fit.solve(trials) / max(float(np.linalg.norm(fit.b)), 1e-300)
     out = [AxleKinematics(lane=installation.lane_of(tr["y"]) if width > 0 else tr["lane"],
                           t_ref_s=window.t0_s + tr["t"], x_ref_m=0.0, speed_m_s=tr["v"], acceleration_m_s2=0.0,

@@ -219,3 +219,21 @@ def accuracy(kinematics: str, road: str | None, n: int = 40, seed: int = 31) -> 
 if __name__ == "__main__":
     for kinematics, road in (("detectors", "average"), ("records", None), ("records", "good"), ("records", "average")):
         print(accuracy(kinematics, road))
+
+
+def test_a_car_beside_a_truck_is_found_from_the_records():
+    """No detectors: a car in lane 1 entering 0.3 s after an empty 2-axle truck (25 + 43 kN) in lane
+    0. The car's rear axle does not show at its entry gauge, and the truck is on the span
+    throughout, so only its front axle's lone entry tells it is there: found as a car in lane 1
+    beside the truck, not left for the truck to carry (the truck's Moses gross weight within 3 % of
+    its static one). Beside a loaded truck the car's entry is below the entry threshold (10 % of the
+    window's largest) and the car is not found (a limit)."""
+    inst = default_installation("records")
+    built = records.build_record(inst, [(1.0, [records.truck(10, 0), records.car(1, 26.0, 0.3)], 1)], 8.0, road=None)
+    events = find_vehicles(built.record, inst)
+    found = [v for e in events for v in e.vehicles]
+    assert sorted((v.kind, v.lane) for v in found) == [("car", 1), ("truck", 0)]
+    event = next(e for e in events if len(e.vehicles) == 2)
+    truck = next(t for t in built.truth if t.kind == "truck")
+    gross = records._moses_gross(event, built.clean, inst)
+    assert gross[[v.kind for v in event.vehicles].index("truck")] == pytest.approx(sum(truck.loads_n), rel=0.03)
