@@ -45,8 +45,9 @@ export function valueGroups(table) {
 const pm = (s) => (s.mean === null ? "—" : s.std === null ? fmt(s.mean) : `${fmt(s.mean)} ± ${fmt(s.std)}`);
 const axleName = (a) => `Vehicle ${a.vehicle + 1} · axle ${a.axle + 1}`;
 
-/** The table of mean ± std per value (only when some value has more than one case: seeds). */
-export function statsSection(table, titleOf) {
+/** The table of mean ± std per value (only when some value has more than one case: seeds); `shown(path, v)`
+ * is a value as the sweep shows it (a fraction in %). */
+export function statsSection(table, titleOf, shown = (p, v) => v) {
   const {params, axles, groups} = valueGroups(table);
   if (!groups.some((g) => g.rows.length > 1)) return null;
   return h("div", {class: "table-wrap"},
@@ -58,7 +59,7 @@ export function statsSection(table, titleOf) {
         h("tr", {}, axles.map(() => QUANTITIES.map(([, text], i) => h("th", {scope: "col", class: `num${i ? "" : " group-start"}`}, text))))),
       h("tbody", {}, groups.map((g) => h("tr", {testid: "sweep-stats-row"},
         params.map((p) => h("th", {scope: "row", class: typeof g.values[p] === "number" ? "num" : null},
-          typeof g.values[p] === "number" ? tidy(g.values[p]) : String(g.values[p]))),
+          typeof g.values[p] === "number" ? tidy(shown(p, g.values[p])) : String(g.values[p]))),
         h("td", {class: "num"}, String(g.rows.length)),
         g.stats.map((s) => QUANTITIES.map(([q], i) => h("td", {class: `num${i ? "" : " group-start"}`, "data-quantity": q},
           pm(s[q])))))))));

@@ -12,7 +12,8 @@ import {describeValues} from "./results.js";
 import {fmt, formatTime, getPath, h, tidy} from "./util.js";
 
 // The parameters a sweep can vary: [pattern of the dotted path, text, unit, how to read the values,
-// example, the values it takes (for labels)].
+// example, the values it takes (for labels), the case's value per value shown (0.01: typed and shown in %,
+// as the form does; the case, the API and the CSV files keep the fraction)].
 const PARAMETERS = [
   [/^vehicles\.(\d+)\.speed$/, (m) => `Vehicle ${+m[1] + 1} speed`, "m/s", "number", "5, 10, 15, 20"],
   [/^vehicles\.(\d+)\.lateral_position$/, (m) => `Vehicle ${+m[1] + 1} lateral position y`, "m", "number", "1, 2, 3, 4"],
@@ -23,27 +24,35 @@ const PARAMETERS = [
   [/^vehicles\.(\d+)\.load$/, (m) => `Vehicle ${+m[1] + 1} load`, "N", "number", "20000, 49050, 80000"],
   [/^road\.roughness$/, () => "Road roughness", "label", "mixed", "smooth, good, average, poor",
    "smooth, good, average, poor, an ISO 8608 class A–H, or Φ(n0) in m³/cycle"],
-  [/^identification\.noise\.level$/, () => "Noise level E", "fraction", "number", "0, 0.02, 0.05, 0.1",
-   "fractions: 0.05 is 5 %"],
+  [/^identification\.noise\.level$/, () => "Noise level E", "%", "number", "0, 2, 5, 10", "in %, as in the form", 0.01],
   [/^identification\.method$/, () => "Identification method", "", "text", "paper, moses, crossing",
    "paper, moses or crossing"],
   [/^identification\.regularization$/, () => "Regularization", "rule or λ", "mixed", "gcv, lcurve, 1e-6",
    "auto, gcv, lcurve, or a weight λ ≥ 0"],
   [/^identification\.response$/, () => "Response used", "", "text", "deflection, strain", "deflection or strain"],
   [/^bridge\.n_modes$/, () => "Bridge modes kept", "count", "number", "4, 8, 12"],
-  [/^bridge\.damping_ratio$/, () => "Bridge damping ratio", "fraction", "number", "0, 0.02, 0.05"],
+  [/^bridge\.damping_ratio$/, () => "Bridge damping ratio", "%", "number", "0, 2, 5", "in %, as in the form", 0.01],
+  [/^identification\.model\.(stiffness|mass)_factor$/, (m) => `Model ${m[1]} factor`, "× the bridge's", "number",
+   "0.9, 0.95, 1, 1.05"],
+  [/^identification\.model\.damping_ratio$/, () => "Model damping ratio", "%", "number", "1, 2, 3", "in %", 0.01],
+  [/^stations\.(\d+)\.(x|y)$/, (m) => `Station ${+m[1] + 1} position ${m[2]}`, "m", "number", "2, 4, 6"],
   [/^solver\.time_step$/, () => "Solver time step", "s", "number", "0.002, 0.001, 0.0005"],
   [/^seed$/, () => "Seed", "", "number", ""],
 ];
 
 /** What a dotted path of a case means: {text, unit, type, example}; unknown paths describe themselves. */
 export function describeParameter(path) {
-  for (const [pattern, text, unit, type, example, accepted] of PARAMETERS) {
+  for (const [pattern, text, unit, type, example, accepted, scale = 1] of PARAMETERS) {
     const m = pattern.exec(path);
-    if (m) return {path, text: text(m), unit, type, example, accepted};
+    if (m) return {path, text: text(m), unit, type, example, accepted, scale};
   }
-  return {path, text: path, unit: "", type: "mixed", example: ""};
+  return {path, text: path, unit: "", type: "mixed", example: "", scale: 1};
 }
+
+const clean = (v) => Number(v.toPrecision(12));
+/** A case's value of `path` as the sweep shows it (a fraction as %), and back. */
+export const shownValue = (path, v) => (typeof v === "number" ? clean(v / describeParameter(path).scale) : v);
+const caseValue = (path, v) => (typeof v === "number" ? clean(v * describeParameter(path).scale) : v);
 
 const titleOf = (p) => (p.unit ? `${p.text} (${p.unit})` : p.text);
 
@@ -58,9 +67,17 @@ function candidates(c) {
     groups.push([`Vehicle ${i + 1}`, keys.map((k) => `vehicles.${i}.${k}`)]);
   });
   groups.push(["Road", ["road.roughness"]]);
+  const stations = Array.isArray(c?.stations) ? c.stations : [];
+  if (stations.length) groups.push(["Stations", stations.flatMap((_, i) => [`stations.${i}.x`, `stations.${i}.y`])]);
   if (c?.identification) {
     groups.push(["Identification", ["identification.noise.level", "identification.method",
                                     "identification.regularization", "identification.response"]]);
+    const model = c.identification.model;
+    if (model && typeof model === "object" && !model.file) {  // the model's own factors (a file's are its own)
+      const keys = ["identification.model.stiffness_factor", "identification.model.mass_factor",
+                    "identification.model.damping_ratio"].filter((k) => getPath(c, k) !== undefined);
+      if (keys.length) groups.push(["Identification model", keys]);
+    }
   }
   const bridge = c?.bridge?.kind === "modal" ? [] : ["bridge.n_modes", "bridge.damping_ratio"];
   groups.push(["Bridge and solver", [...bridge, "solver.time_step"]]);
@@ -109,14 +126,14 @@ export function sweepSeries(table, metric) {
   const ok = (table.rows || []).filter((r) => r.status === "successful");
   const byName = new Map();
   for (const row of ok) {
-    const rest = others.map((p) => `${p} = ${showValue(row.values?.[p])}`).join(", ");
+    const rest = others.map((p) => `${p} = ${showValue(shownValue(p, row.values?.[p]))}`).join(", ");
     for (const a of row.axles || []) {
       const y = a[metric];
       if (typeof y !== "number") continue;
       const name = rest ? `${axleName(a)} · ${rest}` : axleName(a);
       if (!byName.has(name)) byName.set(name, new Map());
       const points = byName.get(name);
-      const x = row.values?.[xParam];
+      const x = shownValue(xParam, row.values?.[xParam]);
       const key = JSON.stringify(x);
       if (!points.has(key)) points.set(key, {x, ys: []});
       points.get(key).ys.push(y);
@@ -201,7 +218,7 @@ export class SweepPanel {
         this.update(this.case);
       }
       this.param.value = path;
-      this.valuesInput.value = (values || []).map(showValue).join(", ");
+      this.valuesInput.value = (values || []).map((v) => showValue(shownValue(path, v))).join(", ");
     }
     this.seedsInput.value = Array.isArray(sweep?.seeds) && sweep.seeds.length ? String(sweep.seeds.length) : "";
     this.clearErrors();
@@ -228,7 +245,8 @@ export class SweepPanel {
     const current = getPath(this.case, path);
     const parsed = parseValues(this.valuesInput.value, p.type);
     const {n: seeds = 0} = this.seedCount();
-    const parts = [`Current value: ${current === undefined ? "not set (the default)" : showValue(current)}.`];
+    const parts = [`Current value: ${current === undefined ? "not set (the default)" : showValue(shownValue(path, current))}`
+      + `${p.scale !== 1 && current !== undefined ? ` ${p.unit}` : ""}.`];
     if (p.accepted) parts.push(`Values: ${p.accepted}.`);
     if (parsed.values) {
       const cases = parsed.values.length * Math.max(seeds, 1);
@@ -297,7 +315,7 @@ export class SweepPanel {
       this.showErrors(seeds.error, []);
       return null;
     }
-    const body = {base, grid: {[path]: parsed.values}};
+    const body = {base, grid: {[path]: parsed.values.map((v) => caseValue(path, v))}};
     if (seeds.n > 0) body.seeds = Array.from({length: seeds.n}, (_, i) => i + 1);
     return body;
   }
@@ -399,7 +417,7 @@ export class SweepPanel {
     this.sweep = sweep || (again ? this.sweep : null);
     if (!again) this.openIndex = null;
     this.view.replaceChildren(...[this.header(job, table), this.chartSection(table),
-      statsSection(table, (p) => (p === "seed" ? "Seed" : titleOf(describeParameter(p)))),
+      statsSection(table, (p) => (p === "seed" ? "Seed" : titleOf(describeParameter(p))), shownValue),
       this.tableSection(job, table)].filter(Boolean));
     this.drawChart();
     if (this.openIndex !== null) this.markOpen(this.openIndex);
@@ -517,7 +535,7 @@ export class SweepPanel {
       return h("tr", {testid: "sweep-row", "data-index": row.index, "data-status": row.status},
         h("th", {scope: "row", class: "num"}, String(row.index)),
         params.map((p) => h("td", {class: typeof row.values?.[p] === "number" ? "num" : null},
-          showValue(row.values?.[p]))),
+          showValue(shownValue(p, row.values?.[p])))),
         h("td", {}, h("span", {class: `badge ${row.status}`}, row.status === "not_run" ? "not run" : row.status)),
         cells,
         h("td", {class: "actions"},

@@ -78,3 +78,36 @@ def test_table2_spread_csv_and_differences(dashboard, client):
     reasons = el("table2-differences")
     reasons.locator("summary").click()
     assert "Strain" in reasons.inner_text() and "No inertia" in reasons.inner_text()
+
+
+def test_sweep_units_as_in_the_form_and_station_positions(dashboard, client):
+    """Noise is typed and shown in % in the sweep as in the form; the API and the CSV keep the fraction.
+    A station's position and the identification model's factors are sweepable parameters."""
+    dashboard.load_preset("baseline")
+    dashboard.shrink_bridge()
+    el = dashboard.el
+    options = el("sweep-param").locator("option").evaluate_all("os => os.map(o => o.value)")
+    assert "stations.3.x" in options and "stations.3.y" in options
+    assert not any(o.startswith("identification.model.") for o in options)  # no model block: nothing to vary
+    el("sweep-param").select_option("identification.noise.level")
+    el("sweep-values").fill("2, 5")
+    hint = el("sweep-hint").inner_text()
+    assert "Current value: 0 %" in hint and "in %" in hint
+    el("sweep-run").click()
+    dashboard.page.wait_for_function(
+        "() => document.querySelector('[data-testid=sweep-progress]').dataset.status === 'successful'"
+        " && document.querySelectorAll('[data-testid=sweep-row]').length === 2", timeout=60_000)
+    sweep = el("sweep-progress").get_attribute("data-job-id")
+    assert client.get(f"/api/jobs/{sweep}/case").json()["grid"] == {"identification.noise.level": [0.02, 0.05]}
+    shown = [row.locator("td").first.inner_text() for row in el("sweep-table").get_by_test_id("sweep-row").all()]
+    assert shown == ["2", "5"]
+    x = dashboard.page.evaluate("document.querySelector('[data-testid=sweep-chart]').data[0].x")
+    assert x == [2, 5]
+    assert "Noise level E (%)" in el("sweep-table").inner_text()
+    _, cases = download(dashboard.page, el("sweep-csv"))
+    assert [float(c["identification.noise.level"]) for c in cases] == [0.02, 0.05]
+    # With a model block, its factors can be swept too.
+    dashboard.edit_json(lambda c: c["identification"].update(model={"stiffness_factor": 0.95, "mass_factor": 1.0}))
+    dashboard.page.wait_for_function(
+        "() => [...document.querySelectorAll('[data-testid=sweep-param] option')]"
+        ".some(o => o.value === 'identification.model.stiffness_factor')")
