@@ -26,15 +26,20 @@ from pathlib import Path
 
 from . import budget, jobs
 from .budget import Limits
-from .errors import InputError, Redactor, ServiceUnavailable, error_text
+from .errors import FilesMissing, InputError, Redactor, ServiceUnavailable, error_text
 from .runner import JobCancelled, Runner, WorkerDied, make_runner
 from .schemas import CaseSchema
 from .settings import Settings
-from .store import JobRecord, JobStore
+from .store import HEARTBEAT_S, SHUTDOWN_MESSAGE, JobRecord, JobStore
 
 __all__ = ["InputError", "JobService", "ServiceUnavailable"]
 
 log = logging.getLogger(__name__)
+#: What a job a shutdown interrupted says (its error).
+SHUTDOWN_ERROR = ("the service was shut down before this job finished; it is requeued when the service starts "
+                  "again with AXLELOAD_REQUEUE_INTERRUPTED set, else resubmit it")
+#: Age (s) past which a temporary file of an unfinished write is removed while other services may be writing.
+TEMP_AGE_S = 3600.0
 
 
 class _ResponseCache:
@@ -75,13 +80,11 @@ class JobService:
         self.limits = Limits.of(settings)
         self.store = store or JobStore(settings.resolved_database_url)
         self.kinds: dict[str, jobs.JobKind] = {name: kind(self) for name, kind in jobs.registered().items()}
-        interrupted = self.store.interrupt_unfinished()
-        if interrupted:
-            log.warning("%d job(s) from a previous run were interrupted and marked failed", len(interrupted))
-        for job_id in interrupted:
-            job = self.store.get(job_id)
-            if job is not None and job.kind in self.kinds:
-                self.kinds[job.kind].interrupted(job_id)
+        self.closing = False
+        others = self._fail_orphans()
+        # Temporary files of writes that never ended (a killed worker, a shutdown mid-write): all of them
+        # when no other live service shares the data, else those older than any write takes.
+        self.sweep_temporary(0.0 if not others else TEMP_AGE_S)
         self.runner = runner or make_runner(settings)
         # Plots for the dashboard get a worker of their own: they must not queue behind long jobs.
         self.plot_runner = self.runner if runner is not None or settings.executor == "dask" \
@@ -92,17 +95,83 @@ class JobService:
         self._responses = _ResponseCache()
         self._stop = threading.Event()
         self.maintain()
+        if settings.requeue_interrupted:
+            self.requeue_interrupted()
         self._maintenance = threading.Thread(target=self._maintenance_loop, daemon=True, name="axleload-maintenance")
         self._maintenance.start()
 
     def close(self) -> None:
+        """Shut down: the queued and running jobs are failed, saying so (:data:`SHUTDOWN_MESSAGE`; requeued at
+        the next start with ``AXLELOAD_REQUEUE_INTERRUPTED``), then the workers are stopped."""
         self._stop.set()
+        self.closing = True
+        interrupted = self.store.interrupt_own(SHUTDOWN_MESSAGE, SHUTDOWN_ERROR)
+        if interrupted:
+            log.warning("shutdown: %d queued or running job(s) marked failed (%s)", len(interrupted), SHUTDOWN_MESSAGE)
         self.runner.shutdown()
         if self.plot_runner is not self.runner:
             self.plot_runner.shutdown()
+        self._closed_kinds(interrupted)
         self._maintenance.join(timeout=5)
         self.store.checkpoint()
         self.store.dispose()
+
+    # -- interrupted jobs -------------------------------------------------------------------------
+    def _fail_orphans(self) -> bool:
+        """Fail the unfinished jobs of services that are gone; returns whether another live service
+        still has unfinished jobs in this store."""
+        interrupted = self.store.interrupt_unfinished()
+        if interrupted:
+            log.warning("%d job(s) of a service that is gone were interrupted and marked failed", len(interrupted))
+        self._closed_kinds(interrupted)
+        return self.store.others_unfinished()
+
+    def _closed_kinds(self, job_ids: list[str]) -> None:
+        """Let each interrupted job's kind close what it keeps (a sweep's table)."""
+        for job_id in job_ids:
+            job = self.store.get(job_id)
+            if job is not None and job.kind in self.kinds:
+                try:
+                    self.kinds[job.kind].interrupted(job_id)
+                except OSError as exc:
+                    log.warning("job %s: could not close its files: %s", job_id, exc)
+
+    def requeue_interrupted(self) -> list[tuple[str, str]]:
+        """Submit again every job a shutdown or restart interrupted (``AXLELOAD_REQUEUE_INTERRUPTED``):
+        (old id, new id) pairs; the old job's message says where it went, or why it could not."""
+        done = []
+        for job_id in self.store.interrupted_jobs():
+            if not self.store.claim_requeue(job_id, "interrupted; being requeued"):
+                continue  # another service took it
+            try:
+                new = self.rerun(job_id)
+            except (InputError, FilesMissing, KeyError, OSError) as exc:
+                self.store.update(job_id, message=f"interrupted; not requeued: {error_text(exc, self.redact)}"[:500])
+                continue
+            self.store.update(job_id, message=f"interrupted; requeued as job {new.id}")
+            done.append((job_id, new.id))
+        if done:
+            log.warning("requeued %d interrupted job(s)", len(done))
+        return done
+
+    def sweep_temporary(self, older_than_s: float) -> int:
+        """Remove the temporary files of writes that never finished (``.<name>.*.tmp`` of an atomic write,
+        ``.upload-*`` of an upload) under the data directory, not following links; returns how many."""
+        removed, now = 0, time.time()
+        for top, dirs, files in os.walk(self.settings.data_dir):
+            for name in files:
+                if not (name.startswith(".") and name.endswith(".tmp") or name.startswith(".upload-")):
+                    continue
+                path = Path(top) / name
+                try:
+                    if now - path.lstat().st_mtime >= older_than_s:
+                        path.unlink()
+                        removed += 1
+                except OSError:  # gone meanwhile, or not ours to remove
+                    continue
+        if removed:
+            log.info("removed %d temporary file(s) of unfinished writes", removed)
+        return removed
 
     # -- paths ----------------------------------------------------------------------------------
     def job_dir(self, job_id: str) -> Path:
@@ -379,9 +448,14 @@ class JobService:
 
     # -- storage upkeep -------------------------------------------------------------------------
     def _maintenance_loop(self) -> None:
-        while not self._stop.wait(self.settings.maintenance_interval_s):
+        # Renews this service's lease on its jobs every HEARTBEAT_S; the upkeep every maintenance_interval_s.
+        due = time.monotonic() + self.settings.maintenance_interval_s
+        while not self._stop.wait(min(HEARTBEAT_S, self.settings.maintenance_interval_s)):
             try:
-                self.maintain()
+                self.store.heartbeat()
+                if time.monotonic() >= due:
+                    due = time.monotonic() + self.settings.maintenance_interval_s
+                    self.maintain()
             except Exception:  # noqa: BLE001 - upkeep must never stop the service
                 log.exception("storage upkeep failed")
 
@@ -406,6 +480,9 @@ class JobService:
                     shutil.rmtree(self.settings.jobs_dir / name, ignore_errors=True)
                     strays += 1
         evicted = evict_lru(self.settings.cache_dir, self.settings.modes_cache_bytes)
+        if getattr(self, "runner", None) is not None:  # (not at start-up: done before the runner exists)
+            self._fail_orphans()  # jobs of a service that went away since (another host's lease ran out)
+            self.sweep_temporary(TEMP_AGE_S)
         self.store.checkpoint()
         if removed or models or strays or evicted:
             log.info("upkeep: %d expired job(s), %d expired model file(s), %d stray folder(s), %d cache entr(ies) "

@@ -57,6 +57,9 @@ class Settings(BaseSettings):
                                                                     "least recently used entries go first")
     maintenance_interval_s: float = Field(600.0, gt=0, description="How often retention and the cache cap are "
                                                                    "applied (s)")
+    requeue_interrupted: bool = Field(
+        False, description="At start-up, submit again (as new jobs with the same parameters) the jobs a shutdown or a "
+                           "restart of the service interrupted; unset: they stay failed, saying why")
     api_token: SecretStr | None = Field(
         None, description="If set, every jobs/sweeps/identify/bridges request needs 'Authorization: Bearer <token>'")
     allowed_hosts: str = Field(

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import time
 import uuid
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -43,17 +44,32 @@ jobs = sa.Table(
 )
 
 _LIVE_STORES: set[str] = set()  # stores open in this process
+#: How often a live service renews the lease on its unfinished jobs (s), and how long a lease lasts:
+#: a job of another host whose lease ran out belongs to a service that is gone (a replaced container
+#: has another host name; its process cannot be asked).
+HEARTBEAT_S, LEASE_S = 30.0, 180.0
+#: What a job interrupted by a shutdown of its service says (message), and what a restart says.
+SHUTDOWN_MESSAGE = "interrupted by a shutdown of the service"
+RESTART_MESSAGE = "interrupted by a restart of the service"
 
 
-def _alive(owner: str | None) -> bool:
-    """Whether the service that owns a job still runs (knowable on this host only)."""
+def _alive(owner: str | None, now: float | None = None) -> bool:
+    """Whether the service that owns a job still runs.
+
+    ``owner`` is ``host:pid:store[:lease]``: on this host the process is asked; on another, its lease
+    (the epoch second it last renewed, :data:`HEARTBEAT_S`) must be younger than :data:`LEASE_S`.
+    An owner of another host written without a lease (an older release) is taken as alive.
+    """
     try:
-        host, pid, token = owner.rsplit(":", 2)
+        host, pid, token, *lease = owner.split(":")
         pid = int(pid)
-    except (AttributeError, ValueError):
+        lease = float(lease[0]) if lease else None
+    except (AttributeError, ValueError, IndexError):
         return False
     if host != socket.gethostname():
-        return True  # another machine's service: not ours to judge
+        if lease is None:
+            return True  # not ours to judge
+        return (time.time() if now is None else now) - lease < LEASE_S
     if pid == os.getpid():
         return token in _LIVE_STORES
     try:
@@ -154,11 +170,48 @@ class JobStore:
         self.url = url
         self.engine = make_engine(url)
         self.revision = upgrade(self.engine)
-        self.owner = f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:12]}"
-        _LIVE_STORES.add(self.owner.rsplit(":", 1)[1])
+        self.token = uuid.uuid4().hex[:12]
+        self.owner_prefix = f"{socket.gethostname()}:{os.getpid()}:{self.token}"
+        _LIVE_STORES.add(self.token)
+
+    @property
+    def owner(self) -> str:
+        """This store's owner text with a fresh lease (``host:pid:store:epoch``)."""
+        return f"{self.owner_prefix}:{int(time.time())}"
+
+    def _own(self):
+        return jobs.c.owner.startswith(self.owner_prefix + ":")
+
+    def heartbeat(self) -> int:
+        """Renew the lease on this store's unfinished jobs (other hosts judge them by it); returns how many."""
+        with self.engine.begin() as conn:
+            return conn.execute(jobs.update().where(self._own()).where(jobs.c.status.in_(("accepted", "running")))
+                                .values(owner=self.owner)).rowcount
+
+    def interrupt_own(self, message: str, error: str) -> list[str]:
+        """Fail this store's unfinished jobs with ``message`` and ``error`` (its service shuts down)."""
+        with self.engine.begin() as conn:
+            ids = list(conn.execute(sa.select(jobs.c.id).where(self._own()).where(
+                jobs.c.status.in_(("accepted", "running")))).scalars())
+            if ids:
+                conn.execute(jobs.update().where(jobs.c.id.in_(ids)).where(jobs.c.status.in_(("accepted", "running")))
+                             .values(status="failed", message=message, error=error, finished_at=_now()))
+        return ids
+
+    def interrupted_jobs(self) -> list[str]:
+        """Ids of the jobs failed by a shutdown or a restart of their service, not yet requeued, oldest first."""
+        with self.engine.connect() as conn:
+            return list(conn.execute(sa.select(jobs.c.id).where(jobs.c.status == "failed").where(
+                jobs.c.message.in_((SHUTDOWN_MESSAGE, RESTART_MESSAGE))).order_by(jobs.c.created_at)).scalars())
+
+    def claim_requeue(self, job_id: str, new_message: str) -> bool:
+        """Mark an interrupted job as requeued (``new_message``); False if another service claimed it first."""
+        with self.engine.begin() as conn:
+            return conn.execute(jobs.update().where(jobs.c.id == job_id).where(jobs.c.status == "failed").where(
+                jobs.c.message.in_((SHUTDOWN_MESSAGE, RESTART_MESSAGE))).values(message=new_message)).rowcount > 0
 
     def dispose(self) -> None:
-        _LIVE_STORES.discard(self.owner.rsplit(":", 1)[1])
+        _LIVE_STORES.discard(self.token)
         self.engine.dispose()
 
     def create(self, kind: str, params: dict | str, message: str = "accepted") -> JobRecord:
@@ -253,8 +306,16 @@ class JobStore:
         except sa.exc.OperationalError:  # busy: the next upkeep round tries again
             pass
 
+    def others_unfinished(self) -> bool:
+        """Whether another live service has unfinished jobs in this store."""
+        with self.engine.connect() as conn:
+            owners = set(conn.execute(sa.select(jobs.c.owner).where(jobs.c.status.in_(("accepted", "running"))))
+                         .scalars())
+        return any(not (o or "").startswith(self.owner_prefix + ":") and _alive(o) for o in owners)
+
     def interrupt_unfinished(self) -> list[str]:
-        """At start-up: jobs whose service process has died cannot finish; mark them failed.
+        """Jobs whose service process has died cannot finish; mark them failed (at start-up, and by the
+        service's upkeep: a service on another host that is gone is known by its lease running out).
 
         Jobs of other live service processes sharing this database are left alone. Returns the ids
         of the jobs marked.
@@ -262,13 +323,13 @@ class JobStore:
         with self.engine.connect() as conn:
             rows = conn.execute(sa.select(jobs.c.id, jobs.c.owner).where(
                 jobs.c.status.in_(("accepted", "running")))).all()
-        dead = [r.id for r in rows if r.owner != self.owner and not _alive(r.owner)]
+        dead = [r.id for r in rows if not (r.owner or "").startswith(self.owner_prefix + ":") and not _alive(r.owner)]
         if not dead:
             return []
         with self.engine.begin() as conn:
             marked = conn.execute(
                 jobs.update().where(jobs.c.id.in_(dead)).where(jobs.c.status.in_(("accepted", "running"))).values(
-                    status="failed", message="interrupted by a restart of the service",
+                    status="failed", message=RESTART_MESSAGE,
                     error="the service restarted before this job finished; resubmit it", finished_at=_now())
                 .returning(jobs.c.id)).scalars().all()
         return list(marked)

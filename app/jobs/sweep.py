@@ -110,7 +110,8 @@ class Sweep(JobKind):
 
     def interrupted(self, job_id: str) -> None:
         # Its table keeps the rows it finished; the others were not run.
-        close_sweep_table(self.service.result_file(job_id), "the service restarted before this case finished")
+        close_sweep_table(self.service.result_file(job_id), "the service was shut down before this case finished"
+                          if self.service.closing else "the service restarted before this case finished")
 
     def case_result_file(self, job_id: str, index: int, suffix: str = "json") -> Path:
         return self.service.job_dir(job_id) / "cases" / f"{index:05d}.{suffix}"
@@ -264,6 +265,8 @@ class Sweep(JobKind):
         """A sweep that stops early keeps the rows it finished (unless the job is gone: deleted)."""
         if table is None or self.service.store.status(job_id) is None:
             return
+        if self.service.closing:  # its worker was stopped by the service's shutdown, not by the user
+            reason = "the service was shut down before this case finished"
         try:
             table.close(reason)
         except OSError as exc:
