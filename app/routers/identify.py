@@ -27,7 +27,7 @@ def _case_and_records(settings, case: str, measurements: UploadFile) -> tuple[Ca
         raise HTTPException(413, f"measurements: larger than {settings.max_upload_bytes} bytes")
     try:
         text = raw.decode("utf-8-sig")
-        read_records(io.StringIO(text))  # refuse a bad file now, not in the job
+        records_match(case_model, read_records(io.StringIO(text)))  # refuse a bad file now, not in the job
     except UnicodeDecodeError:
         raise RequestValidationError([{"loc": ("body", "measurements"), "msg": "not UTF-8 text",
                                        "type": "value_error"}]) from None
@@ -38,6 +38,17 @@ def _case_and_records(settings, case: str, measurements: UploadFile) -> tuple[Ca
         raise RequestValidationError([{"loc": ("body", "measurements"), "msg": f"not a readable CSV file ({exc})",
                                        "type": "value_error"}]) from None
     return case_model, text
+
+
+def records_match(case: CaseSchema, records) -> None:
+    """Refuse records whose columns name a station the case does not have (a :class:`CaseError` at
+    ``measurements``). (A column the identification needs and the file lacks fails the job, naming it.)"""
+    names = {s.name for s in case.stations}
+    unknown = sorted({station for station, _ in records.channels if station not in names})
+    if unknown:
+        raise CaseError("measurements", f"columns of stations the case does not have: {', '.join(unknown[:10])}"
+                        f"{' …' if len(unknown) > 10 else ''}; the case's stations are "
+                        f"{', '.join(sorted(names)[:20]) or 'none'}")
 
 
 @router.post("/identify", response_model=Job, status_code=201, responses={**ERRORS, **CREATED},

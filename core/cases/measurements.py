@@ -93,12 +93,13 @@ def _text_lines(source) -> list[str]:
     return text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
 
 
+#: A cell as the format has it: an ASCII decimal number (``-1.5e-3``), or nan/inf (refused as not finite
+#: by :func:`check_finite`); Python's ``float`` also reads full-width digits and ``1_000``, which are not.
+_NUMBER = re.compile(r"\s*[+-]?(?:(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|(?i:nan|inf|infinity))\s*")
+
+
 def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+    return _NUMBER.fullmatch(text) is not None
 
 
 def read_records(source: str | Path | io.TextIOBase) -> Records:
@@ -152,12 +153,26 @@ def parse_rows(rows: Sequence[tuple[int, list[str]]], header: Sequence[str]) -> 
         if len(row) != len(header):
             raise CaseError("measurements", f"row {n}: {len(row)} values, the header has {len(header)}")
         try:
+            if not all(v.isascii() and "_" not in v for v in row):  # (fast: the strict look only when needed)
+                raise ValueError
             data[i] = [float(v) for v in row]
         except ValueError:
             j = next(j for j, v in enumerate(row) if not _is_number(v))
             raise CaseError("measurements", f"row {n}: not a number in column {header[j]!r}: "
-                            f"{row[j].strip()!r}") from None
+                            f"{row[j].strip()[:40]!r} (ASCII decimal numbers only)") from None
+    check_normal(data, line_of, header, rows)
     return data, line_of
+
+
+def check_normal(data: np.ndarray, line_of: np.ndarray, header: Sequence[str],
+                 rows: Sequence[tuple[int, list[str]]]) -> None:
+    """Refuse subnormal values (0 < |x| < 2.2e-308: no sensor records them, and they turn into
+    infinities when divided), naming the first row and column."""
+    tiny = np.argwhere((data != 0) & (np.abs(data) < np.finfo(float).tiny))
+    if tiny.size:
+        i, j = tiny[0]
+        raise CaseError("measurements", f"row {line_of[i]}: column {header[j]!r}: {rows[i][1][j].strip()[:40]} is a "
+                        f"subnormal number; use 0 or a magnitude of at least {np.finfo(float).tiny:.4g}")
 
 
 def check_finite(data: np.ndarray, line_of: np.ndarray, header: Sequence[str],

@@ -274,3 +274,29 @@ def test_copying_the_case_does_not_change_it(small_case):
     # (a guard for the helpers above: every request gets its own copy of the preset)
     case = small_case()
     assert copy.deepcopy(case) == small_case()
+
+
+# -- measurements CSV cells -----------------------------------------------------------------------
+@pytest.mark.parametrize("cell, words", [
+    ("\uff11", "ASCII decimal numbers only"), ("1_000", "ASCII decimal numbers only"),
+    ("\u0661", "ASCII decimal numbers only"), ("1e-320", "subnormal"),
+])
+def test_csv_cells_are_parsed_strictly(api, small_case, cell, words):
+    text = "time [s],S5.deflection [m]\n0,0\n0.001,1e-5\n0.002," + cell + "\n0.003,1e-5\n"
+    with api() as client:
+        for path in ("/api/identify", "/api/calibrations/records"):
+            detail = _detail(client.post(path, data={"case": json.dumps(_identify_case(small_case))},
+                                         files={"measurements": ("m.csv", text.encode(), "text/csv")}))
+            assert detail[0]["loc"] == ["body", "measurements"], detail
+            msg = detail[0]["msg"]
+            assert words in msg and "row 4" in msg and "S5.deflection" in msg, msg
+        assert client.get("/api/jobs").json()["total"] == 0
+
+
+def test_a_column_of_an_unknown_station_is_refused_at_submission(api, small_case):
+    text = "time [s],S5.deflection [m],S9.deflection [m]\n" + "".join(f"{i * 0.001!r},0,0\n" for i in range(5))
+    with api() as client:
+        detail = _detail(client.post("/api/identify", data={"case": json.dumps(_identify_case(small_case))},
+                                     files={"measurements": ("m.csv", text.encode(), "text/csv")}))
+        assert detail[0]["loc"] == ["body", "measurements"] and "S9" in detail[0]["msg"], detail
+        assert client.get("/api/jobs").json()["total"] == 0
