@@ -1,7 +1,7 @@
 // Plotly charts: forces per axle, station responses, influence surfaces. Plotly is the global
 // window.Plotly loaded from /vendor/plotly.min.js (served by the app; no CDN). Every chart of the page is
 // drawn by react() below: one toolbar for all (no cloud "Share", no logo), and export buttons (export.js).
-import {ensureExportBar, NOTE} from "./export.js";
+import {BOTTOM_LEGEND, ensureExportBar, NARROW_EXTRA, NOTE, TOP_LEGEND} from "./export.js";
 
 const COLORS = {true: "#1d3f7a", identified: "#e0660f", static: "#6b7280", weight: "#16803c",
                 measured: "#6b7280", reconstructed: "#e0660f", residual: "#b91c1c"};
@@ -28,14 +28,19 @@ function theme() {
 
 export const baseLayout = (extra) => {
   const t = theme();
+  const narrow = window.innerWidth < 600;  // a phone: the legend under the plot, the toolbar alone on top
   const layout = {
     font: {family: "system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif", size: 12, color: t.ink},
     paper_bgcolor: "rgba(0,0,0,0)", plot_bgcolor: t.plot,
     margin: {l: 64, r: 16, t: 36, b: 48},
-    legend: {orientation: "h", x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", font: {size: 11}},
+    legend: {...(narrow ? BOTTOM_LEGEND : TOP_LEGEND)},
     hovermode: "x unified",
     ...extra,
   };
+  if (narrow && layout.showlegend !== false) {
+    layout.margin = {...layout.margin, b: (layout.margin.b ?? 48) + NARROW_EXTRA};
+    if (layout.height) layout.height += NARROW_EXTRA;
+  }
   for (const axis of ["xaxis", "yaxis"]) if (layout[axis]) layout[axis] = {gridcolor: t.grid, ...layout[axis]};
   return layout;
 };
@@ -158,7 +163,7 @@ export function drawForceChart(div, axle, time, axis, span, {fullRange = false, 
     const out = axle.identified_force.filter((v) => v !== null && (v / 1000 < range[0] || v / 1000 > range[1])).length;
     if (out) {
       annotations.push({xref: "paper", yref: "paper", x: 0, y: 0, xanchor: "left", yanchor: "bottom", showarrow: false,
-                        name: NOTE, text: `${out} identified value(s) beyond this range: “full range” shows them`,
+                        yshift: trim ? 16 : 0, name: NOTE, text: `${out} identified value(s) beyond this range: “full range” shows them`,
                         font: {size: 10, color: COLORS.identified}});
     }
   }

@@ -9,6 +9,13 @@ import {h} from "./util.js";
 export const NOTE = "note";
 
 const PAPER = {ink: "#1f2933", grid: "#d9dee5", bg: "#ffffff"};
+
+/** The legend above the plot (and the toolbar beside it); on a narrow screen, under the plot, out of the
+ * toolbar's way, with `NARROW_EXTRA` px more bottom margin. An export always has it above. */
+export const TOP_LEGEND = {orientation: "h", x: 0, y: 1.02, xanchor: "left", yanchor: "bottom", font: {size: 11}};
+export const BOTTOM_LEGEND = {orientation: "h", x: 0, xanchor: "left", yref: "container", y: 0, yanchor: "bottom",
+                              font: {size: 11}};
+export const NARROW_EXTRA = 34;
 const FORMATS = [["svg", 1, "SVG"], ["png", 2, "PNG 2×"], ["png4", 4, "PNG 4×"]];
 
 /** Words wrapped into lines of at most `width` characters (Plotly text breaks only at <br>). */
@@ -44,6 +51,10 @@ function textsOf(div) {
  */
 export function exportFigure(div, {withCaption = false} = {}) {
   const layout = JSON.parse(JSON.stringify(div.layout || {}));
+  if (layout.legend?.yref === "container") {
+    layout.legend = {...TOP_LEGEND};
+    if (layout.margin) layout.margin.b -= NARROW_EXTRA;
+  }
   layout.annotations = (layout.annotations || []).filter((a) => a.name !== NOTE);
   layout.shapes = (layout.shapes || []).filter((s) => s.name !== "cursor");
   layout.paper_bgcolor = PAPER.bg;

@@ -114,6 +114,17 @@ def test_phone_focus_is_never_under_the_top_bar_and_headings_are_whole(phone_dar
             return !n && r.right > innerWidth + 1; })
         .map(th => th.textContent.trim().slice(0, 40))""")
     assert cut == [], cut
+    # A caption stays on the screen, wrapped, even over a table that scrolls sideways.
+    wide = page.evaluate("""() => [...document.querySelectorAll('table caption')].filter(c => c.offsetParent !== null)
+        .filter(c => c.getBoundingClientRect().right > innerWidth || c.getBoundingClientRect().left < 0)
+        .map(c => c.textContent.trim().slice(0, 40))""")
+    assert wide == [], wide
+    # The charts' legends sit under the plot here, out of the toolbar's way (exports put them back on top).
+    legend = page.evaluate("document.querySelector('[data-testid=force-chart-0]').layout.legend")
+    assert legend["yref"] == "container" and legend["yanchor"] == "bottom", legend
+    exported = page.evaluate("""async () => { const m = await import('/js/export.js');
+        return m.exportFigure(document.querySelector('[data-testid=force-chart-0]')).layout.legend; }""")
+    assert exported.get("yref") != "container" and exported["yanchor"] == "bottom" and exported["y"] > 1, exported
     widths = page.evaluate("""() => [document.documentElement.scrollWidth, window.innerWidth,
         [...document.querySelectorAll('body *')].filter(e => e.getBoundingClientRect().right > innerWidth + 1)
           .filter(e => { for (let n = e.parentElement; n; n = n.parentElement) if (getComputedStyle(n).overflowX !== 'visible') return false; return true; })
