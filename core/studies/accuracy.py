@@ -17,9 +17,7 @@ constant load per axle with no inertia term (conventional B-WIM).
 """
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -34,6 +32,7 @@ from ..field.model import (CalibrationSpec, IdentificationModel, KinematicsSpec,
     calibration_runs, model_label, simulated_paths, whole_bridge_motion_in_model)
 from ..field.updating import update_support
 from ..identification import IdentificationSettings, identify, measurements_from_simulation
+from ..identification.layout import check_stations_for_axles
 from ..simulation.metrics import error_percent
 from ..simulation.solver import SolverSettings, simulate
 from ..vehicles.roughness import RoughnessSpec
@@ -42,6 +41,7 @@ from . import field_setting as fs
 from .field_setting import AbsoluteNoise
 from .intervals import coverage_summary, static_intervals, truck_coverage
 from .skill import skill_summary, truck_skill
+from .study_report import study_csv, study_markdown  # noqa: F401 - the study's public names
 
 log = logging.getLogger(__name__)
 
@@ -154,19 +154,58 @@ def _dynamic_summary(rows: list[dict], key: str) -> dict:
             "n": int(d.size)}
 
 
-def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Callable[[float], None] | None = None,
-              cache_dir=None) -> dict:
-    """Run the accuracy study; returns the ``accuracy.json`` dictionary (schema ``axleload.accuracy/1``).
+@dataclass(frozen=True)
+class StudyPreparation:
+    """What every truck of a study shares once the model is calibrated (:func:`prepare_study`): picklable,
+    so that chunks of trucks can run on other processes (:func:`study_rows`).
 
-    Parameters
+    Attributes
     ----------
-    setting : StudySetting
-    n_trucks : int
-        Trucks drawn from the population (seeded by ``seed``).
-    seed : int
-        Seed of the population (trucks, roads); the noise and detector jitter of truck ``i`` use
-        the setting's seeds shifted by ``i``.
+    spec_model : IdentificationModel or None
+        The identification model as the trucks use it (its supports updated, when the setting says so).
+    calibration : CalibrationResult or None
+    support : the support update's result, or None
+    gauges : tuple of Station
+        The gauge line of the lateral estimate (empty unless ``lateral`` is ``"estimated"``).
     """
+
+    spec_model: IdentificationModel | None
+    calibration: object | None
+    support: object | None
+    gauges: tuple
+
+    @property
+    def model_error(self):
+        """The error :func:`~core.field.model.build_model` applies (the calibrated one; None: the spec's)."""
+        return None if self.calibration is None else self.calibration.error
+
+
+def study_trucks(n_trucks: int, seed: int = 0, indices=None) -> list:
+    """The study's trucks (:func:`~core.vehicles.traffic.draw_trucks`), or only those of ``indices``.
+
+    Truck ``i`` is the ``i``-th draw of the population's generator: the same whatever ``n_trucks``, so
+    a chunk of trucks draws only as far as its last one.
+    """
+    if indices is None:
+        return draw_trucks(n_trucks, seed=seed)
+    indices = [int(i) for i in indices]
+    if any(not 0 <= i < n_trucks for i in indices):
+        raise CaseError("trucks", f"truck indices must be within 0..{n_trucks - 1}")
+    drawn = draw_trucks(max(indices) + 1, seed=seed) if indices else []
+    return [drawn[i] for i in indices]
+
+
+def check_study(setting: StudySetting, n_trucks: int, seed: int = 0, cache_dir=None) -> None:
+    """Refuse a study whose layout cannot work before any truck is simulated: a method that solves each
+    instant with fewer stations than some truck puts axles on the span at once
+    (:func:`~core.identification.layout.check_stations_for_axles`, each truck alone)."""
+    truth = modal_model(setting.bridge, cache_dir=cache_dir)
+    trucks = study_trucks(n_trucks, seed)
+    check_stations_for_axles(setting.settings, [t.core_vehicle() for t in trucks], truth.length_m, alone=True)
+
+
+def prepare_study(setting: StudySetting, seed: int = 0, cache_dir=None) -> StudyPreparation:
+    """The study's model, calibrated once for every truck (the first part of :func:`run_study`)."""
     truth = modal_model(setting.bridge, cache_dir=cache_dir)
     settings = setting.settings
     gauges = fs.check_lateral(setting.lateral, setting.stations, truth.bottom_fibre_m is not None)
@@ -174,9 +213,9 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
     if noise_abs is not None and settings.noise.level != 0.0:
         raise CaseError("identification.noise", "give either relative noise or absolute sensor noise, not both")
     spec_model = setting.model
-    model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth)
     calib = support = None
     if spec_model is not None and spec_model.calibration is not None:
+        model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth)
         road = RoughnessSpec(phi0_m3=setting.roughness_m3, seed=seed + 10_000)
         runs = calibration_runs(truth, spec_model.calibration.vehicles, road, setting.stations, setting.solver,
                                 settings, setting.kinematics, spec_model.calibration.free_vibration_s)
@@ -188,11 +227,28 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
             spec_model = replace(spec_model, bridge=support.spec, error=ModelError())
             model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth)
         calib = calibrate(model, spec_model.error, setting.stations, settings, runs)
-        model = build_model(spec_model, setting.bridge, cache_dir=cache_dir, truth=truth, error=calib.error)
-    trucks = draw_trucks(n_trucks, seed=seed)
+    return StudyPreparation(spec_model=spec_model, calibration=calib, support=support, gauges=tuple(gauges))
+
+
+def study_rows(setting: StudySetting, prepared: StudyPreparation, n_trucks: int, seed: int = 0, indices=None,
+               cache_dir=None, progress: Callable[[float], None] | None = None) -> list[dict]:
+    """The rows of trucks ``indices`` (default: all) of a study: each truck simulated, identified by
+    both methods and scored.
+
+    A truck's row is a function of the setting, the preparation and its index alone (its draw, its
+    road's seed, its noise and detector seeds shifted by its index), so the trucks may be split into
+    chunks run anywhere and in any order: their rows are those of the whole run.
+    """
+    truth = modal_model(setting.bridge, cache_dir=cache_dir)
+    model = build_model(prepared.spec_model, setting.bridge, cache_dir=cache_dir, truth=truth,
+                        error=prepared.model_error)
+    settings, noise_abs, gauges = setting.settings, setting.sensor_noise, prepared.gauges
     moses_settings = replace(settings, method="moses", inertia="none", accelerometers=())
+    indices = range(n_trucks) if indices is None else indices
+    trucks = study_trucks(n_trucks, seed, indices)
     rows = []
-    for i, truck in enumerate(trucks):
+    for done, truck in enumerate(trucks, start=1):
+        i = truck.index
         veh = truck.core_vehicle()
         res = simulate(truth, [veh], RoughnessSpec(phi0_m3=setting.roughness_m3, seed=truck.road_seed),
                        setting.stations, setting.solver)
@@ -243,7 +299,40 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
                 / veh.speed_at(estimates[0].t_ref_s)
         rows.append(row)
         if progress is not None:
-            progress((i + 1) / len(trucks))
+            progress(done / len(trucks))
+    return rows
+
+
+def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Callable[[float], None] | None = None,
+              cache_dir=None) -> dict:
+    """Run the accuracy study; returns the ``accuracy.json`` dictionary (schema ``axleload.accuracy/1``).
+
+    Parameters
+    ----------
+    setting : StudySetting
+    n_trucks : int
+        Trucks drawn from the population (seeded by ``seed``).
+    seed : int
+        Seed of the population (trucks, roads); the noise and detector jitter of truck ``i`` use
+        the setting's seeds shifted by ``i``.
+
+    Before any simulation the layout is checked against the trucks drawn (:func:`check_study`). The
+    study is :func:`prepare_study`, :func:`study_rows` and :func:`summarise_study` in a row; the same
+    three split the trucks over processes (``app.jobs.study``).
+    """
+    check_study(setting, n_trucks, seed, cache_dir)
+    prepared = prepare_study(setting, seed, cache_dir)
+    rows = study_rows(setting, prepared, n_trucks, seed, cache_dir=cache_dir, progress=progress)
+    return summarise_study(setting, prepared, n_trucks, seed, rows)
+
+
+def summarise_study(setting: StudySetting, prepared: StudyPreparation, n_trucks: int, seed: int,
+                    rows: list[dict]) -> dict:
+    """The ``accuracy.json`` dictionary of a study's rows (in truck order): COST 323 classes of both
+    methods, the dynamic error and skill, coverage, histograms. Given the rows of the trucks finished so
+    far it is the study's partial result (``setting.trucks`` still says how many were asked for)."""
+    settings, noise_abs, spec_model, calib = setting.settings, setting.sensor_noise, prepared.spec_model, \
+        prepared.calibration
     out = {
         "schema": STUDY_SCHEMA,
         "setting": {"description": setting.description, "model": model_label(spec_model, calibrated=calib is not None),
@@ -253,7 +342,7 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
                     "inertia": settings.inertia, "method": settings.method,
                     "noise": ({"level": settings.noise.level, "model": settings.noise.model} if noise_abs is None
                               else {"model": "absolute", **noise_abs.to_dict()}),
-                    "lateral": setting.lateral, "lateral_stations": [g.name for g in gauges],
+                    "lateral": setting.lateral, "lateral_stations": [g.name for g in prepared.gauges],
                     "roughness_m3": setting.roughness_m3, "trucks": n_trucks, "seed": seed,
                     "test_conditions": setting.test_conditions, "environment": setting.environment,
                     "moses": "conventional B-WIM: constant axle loads by least squares, no inertia term, same records "
@@ -266,7 +355,8 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
         "moses": {"cost323": _classify(rows, "moses", setting.test_conditions, setting.environment),
                   "dynamic_error_percent": _dynamic_summary(rows, "moses")},
         "calibration": None if calib is None else {**calib.to_dict(),
-                                                   "support_update": None if support is None else support.to_dict()},
+                                                   "support_update": None if prepared.support is None
+                                                                     else prepared.support.to_dict()},
         "warnings_count": sum(1 for r in rows if r["warnings"]),
         "trucks": rows,
     }
@@ -276,107 +366,6 @@ def run_study(setting: StudySetting, n_trucks: int, seed: int = 0, progress: Cal
                              ("gross_percent", "gross_percent", np.linspace(-10.0, 10.0, 21)),
                              ("single_axle_percent", "single_axle_percent", np.linspace(-30.0, 30.0, 31)))}
     return out
-
-
-def study_csv(study: dict) -> str:
-    """One row per truck: configuration, speed, lane, gross weight and the errors of both methods."""
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["truck", "configuration", "speed_m_s", "lane", "gross_weight_kn", "gross_error_best_percent",
-                "gross_error_moses_percent", "max_axle_error_best_percent", "max_axle_error_moses_percent",
-                "mean_dynamic_error_best_percent", "mean_dynamic_error_moses_percent", "residual_percent"])
-    for r in study["trucks"]:
-        t = r["truck"]
-        w.writerow([t["index"], t["configuration"], f"{t['speed_m_s']:.3f}", t["lane"],
-                    f"{t['gross_weight_n'] / 1e3:.2f}", f"{r['best']['gross_percent']:.3f}",
-                    f"{r['moses']['gross_percent']:.3f}",
-                    f"{max(abs(v) for v in r['best']['axle_percent']):.3f}",
-                    f"{max(abs(v) for v in r['moses']['axle_percent']):.3f}",
-                    f"{np.mean(r['best']['dynamic_percent']):.3f}", f"{np.mean(r['moses']['dynamic_percent']):.3f}",
-                    f"{r['residual_percent']:.3f}"])
-    return buf.getvalue()
-
-
-def study_markdown(study: dict, command: str = "") -> str:
-    """The study's COST 323 table (best method and Moses) as markdown."""
-    s = study["setting"]
-    lines = [f"# Accuracy study: {s['trucks']} trucks, seed {s['seed']}", ""]
-    if command:
-        lines += [f"Regenerate: `{command}`", ""]
-    kin = s["kinematics"]
-    if isinstance(kin, dict):
-        kin = (f"axle detectors at x = {', '.join(f'{x:g}' for x in kin['positions_m'])} m, resolution "
-               f"{1e3 * kin['resolution_s']:g} ms, jitter {1e3 * kin['jitter_s']:g} ms")
-    lines += [f"Setting: {s['description']}", f"Model: {s['model']}", f"Kinematics: {kin}",
-              f"COST 323 test conditions {s['test_conditions']}, environment {s['environment']}.", "",
-              "| Criterion | n | best: mean % | std % | class | Moses: mean % | std % | class |",
-              "|---|---|---|---|---|---|---|---|"]
-    for c in ("gross_vehicle_weight", "group_of_axles", "single_axle", "axle_of_group"):
-        b, m = study["cost323"][c], study["moses"]["cost323"][c]
-
-        def f(v):
-            return "–" if v is None else f"{v:.2f}"
-
-        lines.append(f"| {c.replace('_', ' ')} | {b['n']} | {f(b['mean_percent'])} | {f(b['std_percent'])} | "
-                     f"{_class_text(b)} | {f(m['mean_percent'])} | {f(m['std_percent'])} | {_class_text(m)} |")
-    db, dm = study["dynamic_error_percent"], study["moses"]["dynamic_error_percent"]
-    ob, om = study["cost323"]["overall"], study["moses"]["cost323"]["overall"]
-    lines += ["", f"Overall class: best {ob or 'not classified'}, Moses {om or 'not classified'}"
-              + (f" ({study['cost323']['overall_not_classified']})."
-                 if study["cost323"].get("overall_not_classified") else "."),
-              f"Time-varying axle-force error (eq. 28, full crossing): best mean {db['mean']:.2f} % "
-              f"(median {db['median']:.2f}, 95th percentile {db['p95']:.2f}); Moses mean {dm['mean']:.2f} %.",
-              f"Identifications with a residual warning: {study['warnings_count']} of {s['trucks']}."]
-    lines += _skill_lines(study)
-    if study.get("calibration"):
-        c = study["calibration"]
-        damping = "not seen" if c["damping_ratio"] is None else f"{100 * c['damping_ratio']:.2f} %"
-        lines.append(f"Calibration: stiffness × {c['stiffness_factor']:.4f}, mass × {c['mass_factor']:.4f}, "
-                     f"damping {damping}, residual {c['residual_percent']:.2f} %.")
-        up = c.get("support_update")
-        if up:
-            lines.append(f"Supports updated first: {100 * up['moment_reduction']:.1f} % of a central load's mid-span "
-                         f"moment taken by the ends (k_r = {up['support_rotational_stiffness']:.4g} N·m/rad per m), "
-                         f"residual {up['residual_before_percent']:.2f} % pinned → {up['residual_percent']:.2f} %.")
-    return "\n".join(lines) + "\n"
-
-
-def _skill_lines(study: dict) -> list[str]:
-    """The dynamic skill (best method) by single axle and group total, overall and by truck class, and the
-    lateral positions used."""
-    sk = study.get("dynamic_skill")
-    if not sk:
-        return []
-
-    def cell(b):
-        return "–" if not b["n"] else f"{b['mean']:.2f} / {b['median']:.2f} ({b['n']})"
-
-    out = ["", ("Dynamic skill 1 − E_identified / E_constant (eq. 28; E_constant: a constant equal to the true "
-                "static load), best method, mean / median (n):"), "",
-           "| trucks | single axles | group totals | every axle |", "|---|---|---|---|",
-           f"| all | {cell(sk['single_axle'])} | {cell(sk['group_total'])} | {cell(sk['axle'])} |"]
-    out += [f"| {c} | {cell(b['single_axle'])} | {cell(b['group_total'])} | {cell(b['axle'])} |"
-            for c, b in sk["by_class"].items()]
-    cov = study.get("coverage") or {}
-    if cov.get("gross_weight") is not None:
-        groups = (f"{100 * cov['group']:.0f} % of groups ({cov['n']['group']}), " if cov.get("group") is not None
-                  else "")
-        out += ["", (f"95 % intervals on the static weights hold the truth for {100 * cov['gross_weight']:.0f} % of "
-                     f"gross weights ({cov['n']['gross_weight']}), {groups}{100 * cov['axle']:.0f} % of axle loads "
-                     f"({cov['n']['axle']}).")]
-    lat = study.get("lateral_error_m") or {}
-    if lat.get("n"):
-        out += ["", (f"Lateral position given to the identification: {study['setting']['lateral'].replace('_', ' ')} "
-                     f"(RMS error {lat['rms_error_m']:.3f} m, largest {lat['max_abs_error_m']:.3f} m).")]
-    return out
-
-
-def _class_text(row: dict) -> str:
-    """A criterion's class for a table: the class, "not classified (n = 3 weighings, at least 10 needed)",
-    or "–" when nothing was weighed."""
-    if row.get("class"):
-        return row["class"]
-    return f"not classified ({row['not_classified']})" if row.get("n") else "–"
 
 
 def error_histogram(study: dict, key: str = "best", field_name: str = "gross_percent", bins=20) -> dict:

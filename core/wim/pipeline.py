@@ -123,36 +123,88 @@ def weigh_file(path, installation: Installation, model=None, settings: FindSetti
     own part (the window less half the overlap at each inner edge) it starts, so no event is
     counted twice, and one longer than half the overlap is reported with a warning (it may have
     been cut).
+
+    The windows are weighed independently of each other: :func:`weigh_windows` weighs a range of
+    them (on another process, say) and :func:`merge_windows` joins the ranges into this function's
+    result, the same to the last bit.
+    """
+    part = weigh_windows(path, installation, model, settings, model_uncertainty, window_s, overlap_s, keep_forces,
+                         progress=progress)
+    return merge_windows([part], installation, model_label)
+
+
+def weigh_windows(path, installation: Installation, model=None, settings: FindSettings = FindSettings(),
+                  model_uncertainty: float = 0.0, window_s: float = WINDOW_S, overlap_s: float = OVERLAP_S,
+                  keep_forces: bool = False, first: int = 0, stop: int | None = None,
+                  progress: Callable[[float], None] | None = None) -> dict:
+    """Weigh windows ``first`` .. ``stop - 1`` (None: to the record's end) of :func:`weigh_file`'s windows.
+
+    A window's events depend only on the window and on whether it is the record's first or last
+    (which sets its own part), so ranges of windows can be weighed anywhere, in any order. The
+    windows before ``first`` are read and skipped. ``progress`` is called with the seconds of record
+    weighed so far (counted from the range's first window). Returns the range for
+    :func:`merge_windows`: its windows' partial results (events numbered from 0 in each window),
+    ``start_s`` (the record's), ``end_s`` (of the range's last window; None when the record ended
+    before ``first``), ``n_windows`` weighed and ``last`` (whether the record ends in this range).
     """
     from .formats import iter_windows
 
     model = _model(installation, model)
+    windows = iter_windows(path, window_s, overlap_s, installation)
+    parts, start, end, k, last = [], None, None, 0, True
+    try:
+        current = next(windows, None)
+        while current is not None:
+            start = current.t0_s if start is None else start
+            if stop is not None and k >= stop:
+                last = False
+                break
+            following = next(windows, None)
+            if k >= first:
+                end = current.t0_s + current.duration_s
+                parts.append(_weigh_window(current, start, following is not None, installation, model, settings,
+                                           model_uncertainty, overlap_s, keep_forces))
+                if progress is not None:
+                    progress(end - parts[0]["t0_s"])
+            current, k = following, k + 1
+    finally:
+        windows.close()
+    return {"windows": parts, "start_s": start, "end_s": end, "n_windows": len(parts), "last": last}
+
+
+def _weigh_window(current, start: float, followed: bool, installation, model, settings, model_uncertainty,
+                  overlap_s, keep_forces) -> dict:
+    """One window's own events weighed (events numbered from 0)."""
+    end = current.t0_s + current.duration_s
+    own_lo = current.t0_s + (0.5 * overlap_s if current.t0_s > start else 0.0)
+    own_hi = end - 0.5 * overlap_s if followed else np.inf
+    events = [ev if ev.end_s - ev.start_s <= 0.5 * overlap_s else replace(ev, warnings=ev.warnings + (
+                  (f"this event lasts {ev.end_s - ev.start_s:.1f} s, longer than half the windows' overlap "
+                   f"({overlap_s:g} s): it may have been cut at a window's edge"),))
+              for ev in find_vehicles(current, installation, model, settings) if own_lo <= ev.start_s < own_hi]
+    part = weigh_events(events, installation, model, model_uncertainty, keep_forces=keep_forces)
+    part["t0_s"] = float(current.t0_s)
+    return part
+
+
+def merge_windows(ranges: list[dict], installation: Installation,
+                  model_label: str = "the installation's bridge model") -> dict:
+    """:func:`weigh_file`'s result from the :func:`weigh_windows` ranges that cover the record, in
+    window order: events and vehicles numbered through, the record's start and length."""
     out = {"vehicles": [], "cars": 0, "car_list": [], "events": []}
     start = end = None
-    windows = iter_windows(path, window_s, overlap_s, installation)
-    current = next(windows, None)
-    while current is not None:
-        following = next(windows, None)
-        start = current.t0_s if start is None else start
-        end = current.t0_s + current.duration_s
-        own_lo = current.t0_s + (0.5 * overlap_s if current.t0_s > start else 0.0)
-        own_hi = end - 0.5 * overlap_s if following is not None else np.inf
-        events = [ev if ev.end_s - ev.start_s <= 0.5 * overlap_s else replace(ev, warnings=ev.warnings + (
-                      f"this event lasts {ev.end_s - ev.start_s:.1f} s, longer than half the windows' overlap "
-                      f"({overlap_s:g} s): it may have been cut at a window's edge",))
-                  for ev in find_vehicles(current, installation, model, settings) if own_lo <= ev.start_s < own_hi]
-        part = weigh_events(events, installation, model, model_uncertainty, first_index=len(out["events"]),
-                            keep_forces=keep_forces)
-        offset = len(out["vehicles"])
-        for row in part["events"]:
-            row["vehicles"] = [i + offset for i in row["vehicles"]]
-        for key in ("vehicles", "car_list", "events"):
-            out[key] += part[key]
-        out["cars"] += part["cars"]
-        if progress is not None:
-            progress(end - start)
-        current = following
-    if start is None:
+    for piece in ranges:
+        start = piece["start_s"] if start is None else start
+        for part in piece["windows"]:
+            events0, vehicles0 = len(out["events"]), len(out["vehicles"])
+            for row in part["events"]:
+                out["events"].append({**row, "index": row["index"] + events0,
+                                      "vehicles": [i + vehicles0 for i in row["vehicles"]]})
+            out["vehicles"] += [{**v, "event": v["event"] + events0} for v in part["vehicles"]]
+            out["car_list"] += [{**c, "event": c["event"] + events0} for c in part["car_list"]]
+            out["cars"] += part["cars"]
+        end = piece["end_s"] if piece["end_s"] is not None else end
+    if start is None or end is None:
         raise CaseError("measurements", "the record holds no samples")
     out.update(record={"start_s": float(start), "duration_s": float(end - start)},
                kinematics=installation.kinematics, model=model_label)
