@@ -110,7 +110,8 @@ export function describeJob(job, params) {
   if (job.kind === "table2") return `table2 · ${params?.seeds?.length ?? "?"} seed(s)`;
   if (job.kind === "study") {
     return [`study · ${params?.trucks ?? "?"} trucks, seed ${params?.seed ?? "?"}`,
-            params?.case ? "the form's case" : "the default setting"].join(" · ");
+            params?.case ? `the form's case, ${caseSetting("study", params.case) ?? "no identification"}`
+              : "the default setting, field-realistic"].join(" · ");
   }
   if (job.kind === "stream") return `stream · ${params?.duration ?? "?"} s, seed ${params?.seed ?? "?"}`;
   if (job.kind === "wim") return `wim · ${params?.stream ? `stream ${params.stream.slice(0, 8)}` : "an uploaded record"}`;

@@ -423,7 +423,7 @@ export class ResultsView {
     }
     const unit = recs.response === "deflection" ? "mm" : "µε";
     const charts = Object.keys(recs.stations).map((name) => figure(
-      `${name}: the ${recs.response} record given to the method (${this.measured ? "as measured" : "with its noise"}), its reconstruction from the identified forces, and the residual (${unit})`,
+      `${name}: the ${recs.response} record given to the method (${this.measured ? "as measured" : "with its noise"}), its reconstruction from the identified forces, and the residual (${unit}) · ${this.label.setting}`,
       `record-chart-${name}`, `record-${name}`,
       `Station ${name}: measured ${recs.response} given to the method, reconstructed from the identified forces, and the residual`));
     return h("section", {class: "block"},
@@ -505,9 +505,9 @@ export class ResultsView {
           h("button", {type: "button", class: "small", testid: "fig5-draw",
                        onclick: () => this.onInfluence?.(this.decStation)}, "Fig. 5: its influence surface in 3-D"))),
       h("div", {class: "charts"},
-        views.road ? figure("Fig. 3: the road profile under the wheels (mm, upward +)", "fig-road", "road-profile",
+        views.road ? figure(`Fig. 3: the road profile under the wheels (mm, upward +) · ${this.label.setting}`, "fig-road", "road-profile",
           "Road profile elevation against position along the road") : null,
-        names.length ? figure("Fig. 4: deflection at the station, split into the interaction part and the bridge-inertia part (mm)",
+        names.length ? figure(`Fig. 4: deflection at the station, split into the interaction part and the bridge-inertia part (mm) · ${this.label.setting}`,
           "fig-decomposition", "decomposition", "Deflection at the station: total, interaction part and inertia part against time") : null));
   }
 

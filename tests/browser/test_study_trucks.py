@@ -80,6 +80,10 @@ def test_study_trucks_table_csv_plots_and_terms(dashboard, client, realistic):
     el("truck-plot-x").select_option("gross_weight_kn")
     ys = page.evaluate("document.querySelector('[data-testid=truck-plot]').data[1].y")
     assert ys == [r["moses"]["gross_percent"] for r in trucks]
+    # The jobs list says which setting the study ran.
+    page.wait_for_function(
+        "id => document.querySelector(`tr[data-job-id=\"${id}\"] [data-testid=job-desc]`)?.textContent"
+        ".includes(\"the form's case, field-realistic\")", arg=job)
     # A new study: its progress replaces the old tables until it ends.
     el("study-trucks").fill("2")
     el("study-run").click()
