@@ -522,7 +522,7 @@ def confine_path(directory: Path, file: str, field: str, what: str, sub: str) ->
         path = (root / file).resolve()
         inside = root in path.parents  # (an absolute path inside it, as a stored job has, is fine)
         exists = inside and path.is_file()
-    except (OSError, ValueError, UnicodeError):  # too long a path in all, a surrogate, a symlink loop ...
+    except (OSError, ValueError, UnicodeError, RuntimeError):  # too long a path, a surrogate, a symlink loop ...
         raise InputError(field, f"not a usable file name in the {sub} directory (<data_dir>/{sub})") from None
     if not inside:
         raise InputError(field, f"must name a file inside the service's {sub} directory (<data_dir>/{sub}), "

@@ -4,8 +4,10 @@ A case names an uploaded file as its bridge with ``{"kind": "modal", "file": "<n
 """
 from __future__ import annotations
 
+import logging
 import os
 import re
+import stat
 import tempfile
 from pathlib import Path
 
@@ -19,6 +21,7 @@ from ..dashboard import inspect_modes_file
 from ..deps import ServiceDep, SettingsDep
 from . import FieldLocRoute
 
+log = logging.getLogger(__name__)
 router = APIRouter(prefix="/api/modes", tags=["modes files"], route_class=FieldLocRoute,
                    responses={**ERRORS, 409: {"model": Problem, "description": "Another file has that name"}})
 
@@ -78,7 +81,19 @@ def list_modes(service: ServiceDep) -> list[dict]:
     if not root.is_dir():
         return []
     return [_describe(p, service.redact) for p in sorted(root.iterdir())
-            if p.is_file() and p.suffix.lower() in SUFFIXES and not p.name.startswith(".")]
+            if _regular(p) and p.suffix.lower() in SUFFIXES and not p.name.startswith(".")]
+
+
+def _regular(path: Path) -> bool:
+    """A regular file itself: a symbolic link (whatever it points to, a loop included), a FIFO or a
+    device an operator placed in the directory is left out of the listing, with a note in the log."""
+    try:
+        regular = stat.S_ISREG(path.lstat().st_mode)
+    except OSError:
+        return False
+    if not regular and path.suffix.lower() in SUFFIXES:
+        log.info("modes listing: %s is not a regular file (a link, a FIFO, ...); not listed", path.name)
+    return regular
 
 
 def _place(tmp: str, target: Path) -> bool:

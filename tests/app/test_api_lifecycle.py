@@ -168,3 +168,26 @@ def test_the_upkeep_fails_jobs_whose_service_went_away_meanwhile(api, tmp_path):
         service.maintain()
         record = client.get(f"/api/jobs/{job.id}").json()
         assert record["status"] == "failed" and "restarted" in record["error"]
+
+
+def test_operator_placed_links_loops_and_fifos_in_modes(api, small_case, tmp_path):
+    modes = tmp_path / "modes"
+    modes.mkdir()
+    (modes / "real.json").write_bytes(_modes(0))
+    secret = tmp_path / "elsewhere.json"
+    secret.write_bytes(_modes(1))
+    (modes / "link.json").symlink_to(secret)
+    (modes / "loop.json").symlink_to(modes / "loop.json")
+    os.mkfifo(modes / "pipe.json")
+    with api() as client:
+        listing = client.get("/api/modes")
+        assert listing.status_code == 200 and [r["name"] for r in listing.json()] == ["real.json"]
+        case = small_case()
+        case["identification"] = None
+        case["stations"] = [{"name": "S", "x": 5.0, "y": 4.0}]
+        for name in ("loop.json", "link.json", "pipe.json"):
+            resp = client.post("/api/jobs", json=dict(case, bridge={"kind": "modal", "file": name}))
+            assert resp.status_code == 422 and resp.json()["detail"][0]["loc"] == ["body", "bridge", "file"], resp.text
+        # An upload named like the FIFO is refused at once (it was read, and hung for ever).
+        resp = client.post("/api/modes", files={"file": ("pipe.json", _modes(0))})
+        assert resp.status_code == 409
