@@ -1,10 +1,11 @@
 """The page on a phone (390 px) and in the dark theme, measured in a real Chromium: the sticky top bar never
 covers what focus moves to, table headings are whole, every enabled button's text has at least 4.5:1
-contrast (WCAG AA) in each of its states, hints open on focus and on a tap, renamed stations are named
+contrast (WCAG AA) in each of its states (dark and light themes), hints open on focus and on a tap, renamed stations are named
 anew for screen readers, new stations do not pile up on one point and detectors get positions."""
 from __future__ import annotations
 
 import re
+from contextlib import contextmanager
 
 import pytest
 
@@ -51,9 +52,9 @@ def contrast(colours: dict) -> float:
     return (hi + 0.05) / (lo + 0.05)
 
 
-@pytest.fixture
-def phone_dark(browser, server):
-    context = browser.new_context(viewport={"width": 390, "height": 844}, color_scheme="dark", has_touch=True)
+@contextmanager
+def phone(browser, server, scheme: str = "dark"):
+    context = browser.new_context(viewport={"width": 390, "height": 844}, color_scheme=scheme, has_touch=True)
     try:
         page = context.new_page()
         page.set_default_timeout(15_000)
@@ -62,6 +63,12 @@ def phone_dark(browser, server):
         board.check_clean()
     finally:
         context.close()
+
+
+@pytest.fixture
+def phone_dark(browser, server):
+    with phone(browser, server) as board:
+        yield board
 
 
 def covered(page, testid: str) -> dict:
@@ -132,8 +139,17 @@ def test_phone_focus_is_never_under_the_top_bar_and_headings_are_whole(phone_dar
     assert widths[0] <= widths[1], widths
 
 
-def test_dark_theme_buttons_meet_aa_in_every_state(phone_dark):
-    board = phone_dark
+@pytest.mark.parametrize("scheme", ["dark", "light"])
+def test_buttons_meet_aa_in_every_state(browser, server, scheme):
+    with phone(browser, server, scheme) as board:
+        measured = button_contrasts(board)
+    low = {k: v for k, v in measured.items() if v < AA}
+    assert not low, low
+    assert measured[("[data-testid=run-button]", "hover")] >= AA  # dark: 2.17:1 before
+
+
+def button_contrasts(board) -> dict:
+    """Each button's text contrast in each state, its pseudo-classes forced through the DevTools protocol."""
     page = board.page
     board.load_preset("baseline")
     board.shrink_bridge()
@@ -154,9 +170,7 @@ def test_dark_theme_buttons_meet_aa_in_every_state(phone_dark):
             assert colours["opacity"] == "1", (selector, state, colours)
             measured[(selector, state)] = round(contrast(colours), 2)
         cdp.send("CSS.forcePseudoState", {"nodeId": node, "forcedPseudoClasses": []})
-    low = {k: v for k, v in measured.items() if v < AA}
-    assert not low, low
-    assert measured[("[data-testid=run-button]", "hover")] >= AA  # 2.17:1 before
+    return measured
 
 
 def test_hints_open_on_focus_and_tap_and_stations_are_named_anew(phone_dark):
