@@ -4,7 +4,7 @@
 // Chart titles, exports, the jobs list and the compare legend all say it with these functions.
 import {fmt} from "./util.js";
 
-/** Whether a result has a truth to compare with: a simulated force, or a static load (weighed or simulated). */
+/** Whether a result has a truth to compare with: a simulated (true) force for some axle. */
 export function hasTruth(result) {
   return (result?.axles || []).some((a) => Array.isArray(a.true_force));
 }
