@@ -93,10 +93,11 @@ export class TruckTable {
     this.plot.exportCaption = () => this.caption;
     const el = h("section", {class: "block", testid: "study-trucks-section"},
       h("div", {class: "block-head"}, h("h3", {}, `The ${this.rows.length} trucks one by one`), download),
+      h("p", {class: "field-hint"}, "Static weights; worst axle: the axle error of largest size; mean force error: "
+        + "eq. 28 over the crossing, averaged over the axles. A heading sorts by its column (again: the other way)."),
       h("div", {class: "table-wrap"},
         h("table", {class: "data traffic trucks", testid: "study-trucks-table"},
-          h("caption", {}, "Each truck of the study: its true weights and both methods' identified weights and errors "
-            + "(static weights; worst axle: the largest |error| of its axles). Sort by any column."),
+          h("caption", {}, "Each truck: its true weights, both methods' identified weights and errors"),
           h("thead", {},
             h("tr", {}, h("td", {colspan: 6}), group("best", `${this.method} (best)`), group("moses", "Moses"), h("td", {})),
             h("tr", {}, this.heads)),
