@@ -39,9 +39,11 @@ def _json_types(annotation) -> set:
         return set().union(*(_json_types(a) for a in typing.get_args(annotation)))
     if origin is Literal:
         return {type(v) for v in typing.get_args(annotation)}
+    if origin is list:  # a list's items are checked as the list's values
+        return set().union(*(_json_types(a) for a in typing.get_args(annotation)))
     if annotation in (bool, int, float, str):
         return {annotation}
-    return set()  # lists, models, anything else: not checked here
+    return set()  # models, anything else: not checked here
 
 
 def _kinds_text(allowed: set) -> str:
@@ -76,10 +78,11 @@ class _Model(BaseModel):
                 if field is None or value is None:
                     continue
                 allowed = _json_types(field.annotation)
-                if isinstance(value, bool) and bool not in allowed and allowed:
-                    raise ValueError(f"{key}: must be {_kinds_text(allowed)}, not true/false")
-                if isinstance(value, str) and str not in allowed and allowed & {int, float}:
-                    raise ValueError(f"{key}: must be {_kinds_text(allowed)}, not a string")
+                for item in (value if isinstance(value, list) else [value])[:100_000]:
+                    if isinstance(item, bool) and bool not in allowed and allowed:
+                        raise ValueError(f"{key}: must be {_kinds_text(allowed)}, not true/false")
+                    if isinstance(item, str) and str not in allowed and allowed & {int, float}:
+                        raise ValueError(f"{key}: must be {_kinds_text(allowed)}, not a string")
         return data
 
 

@@ -300,3 +300,14 @@ def test_a_column_of_an_unknown_station_is_refused_at_submission(api, small_case
                                      files={"measurements": ("m.csv", text.encode(), "text/csv")}))
         assert detail[0]["loc"] == ["body", "measurements"] and "S9" in detail[0]["msg"], detail
         assert client.get("/api/jobs").json()["total"] == 0
+
+
+def test_true_false_or_text_inside_a_list_of_numbers_is_422(api, small_case):
+    beam = {"kind": "beam", "length": 0.1, "flexural_rigidity": 100.0, "mass_per_length": 1.0,
+            "bearing_stiffness": 1000.0, "support_rotational_stiffness": [False, 0.0]}  # (schemathesis found it)
+    truck = {"kind": "truck", "speed": 10.0, "lateral_position": 4.0, "tyre_stiffness": [1.75e6, True, "3.5e6"]}
+    with api() as client:
+        detail = _detail(client.post("/api/bridges/modes", json={"bridge": beam}))
+        assert detail[0]["loc"][:3] == ["body", "bridge", "support_rotational_stiffness"], detail
+        detail = _detail(client.post("/api/jobs", json=dict(small_case(), vehicles=[truck])))
+        assert any(d["loc"][:4] == ["body", "vehicles", 0, "tyre_stiffness"] for d in detail), detail
