@@ -66,4 +66,6 @@ export function installHints(root = document.body) {
     }
   });
   document.addEventListener("keydown", (e) => { if (e.key === "Escape") hide(); });
+  // The page or a panel (the case column) scrolled: the bubble follows its element.
+  document.addEventListener("scroll", () => { if (owner) show(owner); }, {capture: true, passive: true});
 }
