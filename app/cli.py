@@ -303,6 +303,9 @@ def _cmd_study(args) -> int:
             raise InputError(None, f"--{'lateral' if args.lateral is not None else 'calibration'}: an option of the "
                                    "accuracy study only (the stream study estimates lateral positions from the records "
                                    "and calibrates as its setting says)")
+        if args.workers is not None or args.dask is not None:
+            raise InputError(None, f"--{'workers' if args.workers is not None else 'dask'}: the accuracy study's option; "
+                                   "the stream study runs in this process")
         from .cli_wim import study_stream
 
         return study_stream(args)
@@ -322,11 +325,20 @@ def _cmd_study(args) -> int:
         setting = replace(setting_from_case(case.to_core()), lateral=args.lateral or "lane_centre",
                           update_support=args.calibration == "supports")
     out_dir = Path(args.output)
+    runner = cli_runner(args)
     progress = _Progress(f"{args.trucks} trucks")
     try:
-        study = run_study(setting, args.trucks, args.seed, progress=progress)
+        if runner is None:
+            study = run_study(setting, args.trucks, args.seed, progress=progress)
+        else:
+            from .jobs.study import run_study_chunked
+
+            study = run_study_chunked(runner, setting, args.trucks, args.seed, progress=progress,
+                                      cache_dir=None if runner.shares_disk else False)
     finally:
         progress.close()
+        if runner is not None:
+            runner.shutdown()
     out_dir.mkdir(parents=True, exist_ok=True)
     command = (f"axleload study accuracy {args.case or ''} --setting {args.setting}"
                f"{'' if args.lateral is None else ' --lateral ' + args.lateral}"
@@ -342,6 +354,36 @@ def _cmd_study(args) -> int:
     print(md)
     print(f"written: {out_dir / 'accuracy.json'}, accuracy.csv, accuracy.md")
     return 0
+
+
+def add_executor_options(p) -> None:
+    """``--workers N`` and ``--dask ADDRESS``: where a study's trucks or a record's windows run."""
+    p.add_argument("--workers", type=int, default=None,
+                   help="split the work over N local worker processes (the same result as one process)")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="split the work over the Dask cluster at ADDRESS (tcp://host:8786), e.g. a `dask scheduler` "
+                        "with `dask worker` processes that have axleload installed")
+
+
+def cli_runner(args):
+    """The runner ``--workers`` or ``--dask`` asks for (None: run in this process)."""
+    from .runner import DaskRunner, ProcessRunner
+
+    workers, dask = getattr(args, "workers", None), getattr(args, "dask", None)
+    if workers is not None and dask is not None:
+        raise InputError(None, "--dask: give either --workers or --dask, not both")
+    if workers is not None:
+        if not 1 <= workers <= 256:
+            raise InputError(None, f"--workers: must be within 1..256, got {workers}")
+        return ProcessRunner(workers)
+    if dask is not None:
+        if not re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+", dask):
+            raise InputError(None, f"--dask: must be a scheduler address such as tcp://host:8786, got {dask!r}")
+        try:
+            return DaskRunner(dask)
+        except (OSError, TimeoutError) as exc:
+            raise InputError(None, f"--dask: no Dask scheduler answers at {dask} ({exc})") from None
+    return None
 
 
 def _cmd_serve(args) -> int:
@@ -477,6 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the shape of a partly fixed bridge), then those factors")
     p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md "
                                                          "(stream: stream_accuracy.json, stream_accuracy.md)")
+    add_executor_options(p)
     p.set_defaults(func=_cmd_study)
     from . import cli_stream, cli_wim
 

@@ -27,13 +27,16 @@ def add_parsers(sub) -> None:
                    help="relative standard uncertainty of the model's scale added to each interval (e.g. 0.01)")
     p.add_argument("--gross-limit", type=float, default=400.0, help="legal gross weight (kN, default 400)")
     p.add_argument("--axle-limit", type=float, default=115.0, help="legal single-axle load (kN, default 115)")
+    from .cli import add_executor_options
+
+    add_executor_options(p)
     p.set_defaults(func=_cmd_wim)
 
 
 def _cmd_wim(args) -> int:
     from core import LegalLimits, modal_model, weigh_file, write_wim_outputs
 
-    from .cli import _Progress
+    from .cli import _Progress, cli_runner
     from .cli_stream import load_wim_case
 
     case = load_wim_case(args.case)
@@ -51,14 +54,20 @@ def _cmd_wim(args) -> int:
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(None, f"-o: {out_dir} exists and is not a directory")
     installation = case.to_installation()
-    model = modal_model(installation.bridge)
+    runner = cli_runner(args)
     started = time.perf_counter()
     progress = _Progress("weighing")
     try:
-        result = weigh_file(record, installation, model, model_uncertainty=args.model_uncertainty,
-                            model_label="the case's bridge", window_s=args.window, overlap_s=args.overlap)
+        if runner is None:
+            model = modal_model(installation.bridge)
+            result = weigh_file(record, installation, model, model_uncertainty=args.model_uncertainty,
+                                model_label="the case's bridge", window_s=args.window, overlap_s=args.overlap)
+        else:
+            result = _weigh_on(runner, case, record, args, progress)
     finally:
         progress.close()
+        if runner is not None:
+            runner.shutdown()
     elapsed = time.perf_counter() - started
     limits = LegalLimits(single_axle_n=args.axle_limit * 1e3, gross_n=args.gross_limit * 1e3)
     paths = write_wim_outputs(result, out_dir, limits)
@@ -67,6 +76,32 @@ def _cmd_wim(args) -> int:
           f"truck(s), {result['cars']} car(s) counted, {len(result['events'])} event(s) ({n_multi} with several trucks)")
     print("written: " + ", ".join(str(p) for p in paths))
     return 0
+
+
+def _weigh_on(runner, case, record: Path, args, progress) -> dict:
+    """The record weighed in ranges of windows on ``runner`` (``--workers`` / ``--dask``): the same result."""
+    from .jobs.wim_chunks import weigh_file_chunked
+    from .schemas.streams import WimOptionsSchema
+
+    options = WimOptionsSchema(window=args.window, overlap=args.overlap, model_uncertainty=args.model_uncertainty)
+    data = {"case": case.model_dump(mode="json"), "options": options.model_dump(mode="json"), "stream": None}
+    attachments = None
+    if not runner.shares_disk:  # a cluster's workers get the record (and a modes file) as bytes
+        file = data["case"]["bridge"].get("file")
+        attachments = {file: Path(file).read_bytes()} if file else None
+    source = str(record) if runner.shares_disk else (record.suffix, record.read_bytes())
+    expected = _expected_s(record, case.to_installation())
+    return weigh_file_chunked(runner, data, source, expected, None if runner.shares_disk else False, attachments,
+                              progress=progress)
+
+
+def _expected_s(record: Path, installation) -> float | None:
+    from .jobs.wim import check_record
+
+    try:
+        return check_record(record, installation, "--measurements")
+    except InputError:
+        return None  # the weighing says what is wrong with it
 
 
 def study_stream(args) -> int:

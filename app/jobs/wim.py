@@ -14,20 +14,26 @@ The result: ``vehicles.json`` (``?format=json``, schema ``axleload.wim/1``), ``v
 """
 from __future__ import annotations
 
+import logging
 import os
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
 from core import CaseError
 
 from .. import budget
-from ..errors import InputError
+from ..errors import InputError, error_text
+from ..runner import JobCancelled
 from ..schemas.streams import WimOptionsSchema, WimRequestSchema
 from ..schemas.wim import WimCaseSchema
 from ..tasks import Throttle, bridge_model, hand_over, materialised, started, views_dir
 from .base import JobKind, register
+from .chunks import ChunkFailed, JobChunks
+from .wim_chunks import args_of_ranges, check_ranges, wim_windows_task, window_chunks
 
+log = logging.getLogger(__name__)
 _HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 
 
@@ -71,9 +77,50 @@ class Weighing(JobKind):
                 if os.path.exists(tmp):
                     os.unlink(tmp)
         record = str(path) if service.runner.shares_disk else (path.suffix, path.read_bytes())
-        self.launch(job, run_wim_task, data, record, expected, service.out_dir(job.id), service.cache_dir,
-                    attachments)
+        chunks = window_chunks(expected, request.options.window, request.options.overlap, service.runner.workers)
+        if service.runner.workers > 1 and len(chunks) > 1:  # windows over the workers
+            threading.Thread(target=self._run_windows, args=(job.id, data, record, chunks, attachments), daemon=True,
+                             name=f"wim-{job.id[:8]}").start()
+        else:
+            self.launch(job, run_wim_task, data, record, expected, service.out_dir(job.id), service.cache_dir,
+                        attachments)
         return job
+
+    def _run_windows(self, job_id: str, data: dict, record, chunks: list[range], attachments) -> None:
+        """The weighing in ranges of windows on the workers (:mod:`app.jobs.wim_chunks`), then the timeline
+        on one; the outputs are those of :func:`run_wim_task`."""
+        from core import weigh_file
+
+        service, store = self.service, self.service.store
+        work = None
+        try:
+            if not store.mark_running(job_id):
+                return
+            work = JobChunks(service, job_id, wim_windows_task,
+                             args_of_ranges(chunks, data, record, service.cache_dir, attachments, True),
+                             lambda f: f"{100 * f:.0f} % of the record weighed", span=(0.0, 0.85))
+            work.start(chunks)
+            pieces = []
+            while work.outstanding:
+                pieces.append(work.next())
+            installation = WimCaseSchema.model_validate(data["case"]).to_installation()
+            result = weigh_file.merge(check_ranges(pieces), installation, "the case's bridge")
+            store.set_progress(job_id, 90.0, "the timeline")
+            line = work.one(wim_timeline_task, data, record, result["record"]["duration_s"], attachments)
+            line["cars"] = result.get("car_list") or []
+            summary = self.store_result(job_id, wim_outputs(data, result, line, service.out_dir(job_id)))
+            store.finish(job_id, "successful", "done", summary=summary)
+        except JobCancelled:
+            pass  # dismissed: its status says so
+        except Exception as exc:  # the job fails, saying why
+            cause = exc.cause if isinstance(exc, ChunkFailed) else exc
+            if not isinstance(cause, ValueError):
+                log.error("weighing %s failed", job_id, exc_info=cause)
+            store.finish(job_id, "failed", "failed", error=error_text(cause, service.redact))
+        finally:
+            if work is not None:
+                work.stop()
+            service.untrack(job_id)
 
     def rerun(self, job):
         data = job.params["wim"]
@@ -123,7 +170,7 @@ def check_record(path, installation, field: str, size: int | None = None) -> flo
 
 
 @contextmanager
-def _record_file(record):
+def record_file(record):
     """The record as a file path: as it is, or written from ``(suffix, bytes)`` to a private temporary file."""
     if isinstance(record, str):
         yield record
@@ -139,27 +186,46 @@ def run_wim_task(data: dict, record, expected_s: float | None, out_dir: str | No
                  attachments: dict[str, bytes] | None = None, progress=None) -> dict:
     """Weigh a record (:func:`core.weigh_file`): ``vehicles.json``, ``vehicles.csv``, ``report.md``,
     ``timeline.json`` and ``forces.npz``; the summary counts trucks, cars, events and overloads."""
-    from core import LegalLimits, weigh_file, write_wim_outputs
+    from core import weigh_file
 
-    from ..wim_views import forces_npz, timeline, timeline_bytes
+    from ..wim_views import timeline
 
     started(progress)
     opts = WimOptionsSchema.model_validate(data["options"])
-    lim = opts.limits
-    limits = LegalLimits(single_axle_n=lim.single_axle * 1e3, tandem_n=lim.tandem * 1e3, tridem_n=lim.tridem * 1e3,
-                         gross_n=lim.gross * 1e3)
     throttle = Throttle(progress, span=0.85)
-    with materialised(data["case"], attachments) as case_data, _record_file(record) as path:
+    with materialised(data["case"], attachments) as case_data, record_file(record) as path:
         installation = WimCaseSchema.model_validate(case_data).to_installation()
         model = bridge_model(installation.bridge, cache_dir)
         result = weigh_file(path, installation, model, model_uncertainty=opts.model_uncertainty,
                             model_label="the case's bridge", window_s=opts.window, overlap_s=opts.overlap,
                             keep_forces=True,
                             progress=(lambda s: throttle(min(s / expected_s, 1.0))) if expected_s else None)
-        forces = forces_npz(result["vehicles"])
         if progress is not None:
             progress(0.9)  # the timeline: one more pass over the record
         line = timeline(path, installation, result["record"]["duration_s"], result.get("car_list"))
+    return wim_outputs(data, result, line, out_dir)
+
+
+def wim_timeline_task(data: dict, record, duration_s: float, attachments: dict[str, bytes] | None = None,
+                      progress=None) -> dict:
+    """The dashboard's timeline of a record (:func:`app.wim_views.timeline`; its cars are added by the caller)."""
+    from ..wim_views import timeline
+
+    started(progress)
+    with materialised(data["case"], attachments) as case_data, record_file(record) as path:
+        return timeline(path, WimCaseSchema.model_validate(case_data).to_installation(), duration_s)
+
+
+def wim_outputs(data: dict, result: dict, line: dict, out_dir: str | None) -> dict:
+    """A weighing's files (vehicles.json, .csv, report.md, forces.npz, timeline.json) and summary, handed over."""
+    from core import LegalLimits, write_wim_outputs
+
+    from ..wim_views import forces_npz, timeline_bytes
+
+    lim = WimOptionsSchema.model_validate(data["options"]).limits
+    limits = LegalLimits(single_axle_n=lim.single_axle * 1e3, tandem_n=lim.tandem * 1e3, tridem_n=lim.tridem * 1e3,
+                         gross_n=lim.gross * 1e3)
+    forces = forces_npz(result["vehicles"])
     with views_dir(out_dir) as views:
         write_wim_outputs(result, views.path, limits)
     over = sum(1 for v in result["vehicles"] if v["gross_weight_n"] > limits.gross_n
