@@ -7,6 +7,6 @@ from __future__ import annotations
 
 from .base import JobKind, register, registered
 from . import simulation, identify, sweep, calibration, study, table2  # noqa: E402,F401 - each registers its kind
-from . import stream, wim  # noqa: E402,F401 - each registers its kind
+from . import stream, stream_study, wim  # noqa: E402,F401 - each registers its kind
 
 __all__ = ["JobKind", "register", "registered"]

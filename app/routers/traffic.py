@@ -10,6 +10,7 @@ from fastapi.responses import FileResponse, JSONResponse
 
 from ..api_models import CREATED, ERRORS, NOT_FOUND, Job
 from ..deps import ServiceDep, SettingsDep
+from ..schemas.stream_study import StreamStudyRequestSchema
 from ..schemas.streams import StreamRequestSchema, WimOptionsSchema, WimRequestSchema
 from ..schemas.wim import WimCaseSchema
 from ..wim_views import vehicle_forces
@@ -23,6 +24,13 @@ router = APIRouter(prefix="/api", tags=["traffic"], route_class=FieldLocRoute, r
              summary="Simulate a traffic stream over an installation: record, truth and force histories")
 def submit_stream(request: StreamRequestSchema, service: ServiceDep, response: Response) -> Job:
     return _created(service.submit("stream", request), response)
+
+
+@router.post("/streams/study", response_model=Job, status_code=201, responses=CREATED, operation_id="submit_stream_study",
+             summary="Accuracy on a traffic stream: simulate, weigh with and without detectors, score against the truth "
+                     "(stream_accuracy.json as the result)")
+def submit_stream_study(request: StreamStudyRequestSchema, service: ServiceDep, response: Response) -> Job:
+    return _created(service.submit("stream_study", request), response)
 
 
 @router.get("/streams/{job_id}/{what}", response_class=Response, responses=NOT_FOUND, operation_id="get_stream_file",
