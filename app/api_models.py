@@ -60,7 +60,10 @@ CASE_RESULT = {404: {"model": Problem, "description": "No such job or case, or t
 JOB_LINKS = {name: {"operationId": op, "parameters": {"job_id": "$response.body#/id"}}
              for name, op in (("GetJob", "get_job"), ("GetResult", "get_result"), ("GetCase", "get_job_case"),
                               ("DeleteJob", "delete_job"), ("RerunJob", "rerun_job"))}
-CREATED = {201: {"description": "Accepted: the job is queued (Location: its URL)", "links": JOB_LINKS}}
+CREATED = {201: {"description": "Accepted: the job is queued (Location: its URL)", "links": JOB_LINKS},
+           429: {"model": Problem, "description": "Too many jobs wait to run (AXLELOAD_MAX_QUEUED_JOBS): submit "
+                                                  "again after Retry-After seconds",
+                 "headers": {"Retry-After": {"schema": {"type": "integer"}, "description": "Seconds to wait"}}}}
 
 
 class Modes(BaseModel):

@@ -60,6 +60,10 @@ class FilesMissing(LookupError):
     """Files a job keeps (its records, its result) are missing or damaged on disk: a 404 saying so."""
 
 
+class QueueFull(RuntimeError):
+    """Too many jobs wait to run (``AXLELOAD_MAX_QUEUED_JOBS``): a 429 with ``Retry-After``, submit later."""
+
+
 class ServiceUnavailable(RuntimeError):
     """The work could not be done now (a worker died, or it took too long): a 503, try again."""
 

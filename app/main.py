@@ -18,7 +18,7 @@ from fastapi.staticfiles import StaticFiles
 from core import __version__
 from core import CaseError
 
-from .errors import FilesMissing, InputError, encodable
+from .errors import FilesMissing, InputError, QueueFull, encodable
 from .http_cache import CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .security import Guard
@@ -136,6 +136,10 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
     @app.exception_handler(FilesMissing)
     async def _files_missing(_request: Request, exc: FilesMissing):
         return JSONResponse(status_code=404, content={"detail": str(exc)})
+
+    @app.exception_handler(QueueFull)
+    async def _queue_full(_request: Request, exc: QueueFull):
+        return JSONResponse(status_code=429, content={"detail": str(exc)}, headers={"Retry-After": "30"})
 
     @app.exception_handler(ServiceUnavailable)
     async def _unavailable(_request: Request, exc: ServiceUnavailable):

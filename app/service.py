@@ -26,7 +26,7 @@ from pathlib import Path
 
 from . import budget, jobs
 from .budget import Limits
-from .errors import FilesMissing, InputError, Redactor, ServiceUnavailable, error_text
+from .errors import FilesMissing, InputError, QueueFull, Redactor, ServiceUnavailable, error_text
 from .runner import JobCancelled, Runner, WorkerDied, make_runner
 from .schemas import CaseSchema
 from .settings import Settings
@@ -145,7 +145,7 @@ class JobService:
                 continue  # another service took it
             try:
                 new = self.rerun(job_id)
-            except (InputError, FilesMissing, KeyError, OSError) as exc:
+            except (InputError, FilesMissing, QueueFull, KeyError, OSError) as exc:
                 self.store.update(job_id, message=f"interrupted; not requeued: {error_text(exc, self.redact)}"[:500])
                 continue
             self.store.update(job_id, message=f"interrupted; requeued as job {new.id}")
@@ -262,6 +262,13 @@ class JobService:
         case = self.confined(case, prefix, touch)
         budget.check_case(case, self.limits, prefix=prefix)
         return case
+
+    def check_queue(self) -> None:
+        """Refuse a new job while ``max_queued_jobs`` wait for a worker (:class:`QueueFull`, a 429)."""
+        waiting = self.store.count("accepted")
+        if waiting >= self.settings.max_queued_jobs:
+            raise QueueFull(f"{waiting} jobs are waiting to run, the limit (AXLELOAD_MAX_QUEUED_JOBS) is "
+                            f"{self.settings.max_queued_jobs}; submit again later")
 
     def kind(self, name: str) -> jobs.JobKind:
         """The kind of job called ``name`` (as stored with each job); KeyError if there is none."""

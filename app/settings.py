@@ -46,7 +46,13 @@ class Settings(BaseSettings):
     max_params_bytes: int = Field(2_000_000, ge=1000, description="Largest job parameters (compact JSON) stored")
     max_body_bytes: int = Field(8_000_000, ge=1000, description="Largest JSON request body (413 beyond)")
     max_upload_bytes: int = Field(50_000_000, ge=1000, description="Largest measurements upload")
+    max_modes_values: int = Field(
+        12_500_000, ge=1000, description="Most numbers an uploaded modes file may hold (array elements, about 8 "
+                                         "bytes each once read: 100 MB at this limit), costed from the NPZ's array "
+                                         "headers or the JSON/CSV text before it is read")
     max_modes_file_bytes: int = Field(200_000_000, ge=1000, description="Largest modes file shipped to a Dask worker")
+    max_queued_jobs: int = Field(1000, ge=1, description="Most jobs waiting for a worker (status accepted) at once; a "
+                                                       "submission beyond is a 429 with Retry-After")
     page_size_limit: int = Field(200, ge=1, le=10_000, description="Largest page of GET /api/jobs")
     modal_timeout_s: float = Field(120.0, gt=0, description="Longest /api/bridges computation (s; 503 beyond)")
     retention_days: float | None = Field(

@@ -224,6 +224,12 @@ class JobStore:
                                               owner=self.owner))
         return self.get(job_id, params=True)
 
+    def count(self, status: str) -> int:
+        """How many jobs have ``status`` (indexed)."""
+        with self.engine.connect() as conn:
+            return int(conn.execute(sa.select(sa.func.count()).select_from(jobs).where(jobs.c.status == status))
+                       .scalar_one())
+
     def get(self, job_id: str, params: bool = False) -> JobRecord | None:
         """A job; its parameters (which can be large) only if asked for."""
         query = jobs.select() if params else sa.select(*_LIST_COLUMNS)

@@ -80,7 +80,9 @@ class JobKind(abc.ABC):
     def create(self, params: dict, what: dict) -> JobRecord:
         """A new job of this kind with ``params`` (refused over the size limit, naming the largest
         part of ``what``)."""
-        return self.service.store.create(self.name, self.service.params_text(params, what))
+        text = self.service.params_text(params, what)
+        self.service.check_queue()
+        return self.service.store.create(self.name, text)
 
     def launch(self, job: JobRecord, fn, *args) -> None:
         """Run ``fn(*args)`` on the runner as the work of ``job``; its end finishes the job."""

@@ -13,7 +13,7 @@ class Table2(JobKind):
     name = "table2"
 
     def submit(self, seeds: list[int]):
-        job = self.service.store.create(self.name, {"seeds": list(seeds)})
+        job = self.create({"seeds": list(seeds)}, {"seeds": list(seeds)})
         self.launch(job, run_table2_task, list(seeds), self.service.out_dir(job.id))
         return job
 

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Body, HTTPException, Response
 from fastapi.responses import FileResponse
 from pydantic import BaseModel, ConfigDict, Field, StrictInt
 
-from ..api_models import CASE_RESULT, ERRORS, NOT_FOUND, Job
+from ..api_models import CASE_RESULT, CREATED, ERRORS, NOT_FOUND, Job
 from ..dashboard import resolve_case, views_file
 from ..deps import ServiceDep
 from . import FieldLocRoute
@@ -56,7 +56,7 @@ class Table2Request(BaseModel):
         [1, 2, 3, 4, 5], min_length=1, max_length=20, description="Road and noise seeds; each row is their mean")
 
 
-@router.post("/reproductions/table2", response_model=Job, status_code=201,
+@router.post("/reproductions/table2", response_model=Job, status_code=201, responses=CREATED,
              summary="Reproduce the paper's Table 2 (every row, deflection and strain) as one job")
 def submit_table2(req: Table2Request, service: ServiceDep, response: Response) -> Job:
     return _created(service.submit("table2", list(req.seeds)), response)

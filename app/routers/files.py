@@ -5,10 +5,12 @@ A case names an uploaded file as its bridge with ``{"kind": "modal", "file": "<n
 from __future__ import annotations
 
 import logging
+import math
 import os
 import re
 import stat
 import tempfile
+import zipfile
 from pathlib import Path
 
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile
@@ -58,6 +60,38 @@ def _inspect(path: Path, suffix: str) -> dict:
         raise
     except Exception:  # noqa: BLE001 - a parser's own error on a damaged file (BadZipFile, EOFError, ...)
         raise ValueError(f"the file cannot be read as {suffix.lstrip('.').upper()} (damaged or truncated)") from None
+
+
+def _cost(path: Path, suffix: str, limit: int) -> None:
+    """Refuse a file holding more than ``limit`` numbers, counted before it is read: an NPZ from its
+    arrays' headers (shape, dtype: a few hundred bytes each, nothing unpacked), JSON and CSV from their
+    separators (every number but one is followed by one). A 200 kB NPZ can unpack to gigabytes."""
+    if suffix == ".npz":
+        import numpy as np
+
+        values = 0
+        try:
+            with zipfile.ZipFile(path) as archive:
+                for info in archive.infolist():
+                    if not info.filename.endswith(".npy"):
+                        continue
+                    with archive.open(info) as fh:
+                        version = np.lib.format.read_magic(fh)
+                        reader = np.lib.format.read_array_header_1_0 if version == (1, 0) else \
+                            np.lib.format.read_array_header_2_0
+                        shape, _, dtype = reader(fh, max_header_size=10_000)
+                    if dtype.hasobject:
+                        raise ValueError(f"{info.filename}: arrays of Python objects are not read")
+                    values += math.prod(shape) * max(1, dtype.itemsize // 8)
+        except (zipfile.BadZipFile, EOFError, OSError) as exc:
+            raise ValueError(f"the file cannot be read as NPZ (damaged or truncated: {exc})") from None
+    else:
+        with open(path, "rb") as fh:
+            data = fh.read()
+        values = data.count(b",") + data.count(b"\n")
+    if values > limit:
+        raise ValueError(f"it holds about {values:,} numbers, over the limit of {limit:,} (AXLELOAD_MAX_MODES_VALUES); "
+                         "use fewer modes or a coarser grid")
 
 
 def _describe(path: Path, redact=str) -> dict:
@@ -141,6 +175,7 @@ def upload_modes(service: ServiceDep, settings: SettingsDep,
         with os.fdopen(fd, "wb") as fh:
             fh.write(raw)
         try:
+            _cost(Path(tmp), Path(name).suffix.lower(), settings.max_modes_values)
             info = _inspect(Path(tmp), Path(name).suffix.lower())
         except ValueError as exc:
             raise _refuse("file", service.redact(f"not a valid modes file: {exc}".replace(tmp, name))) from None

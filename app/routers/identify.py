@@ -61,7 +61,7 @@ def identify(service: ServiceDep, settings: SettingsDep, response: Response,
     return _created(service.submit("identify", case_model, text), response)
 
 
-@router.post("/calibrations/records", response_model=Job, status_code=201,
+@router.post("/calibrations/records", response_model=Job, status_code=201, responses={**ERRORS, **CREATED},
              summary="Calibrate the identification model from a measured crossing of the case's (weighed) "
                      "vehicles (multipart: case JSON text + measurements CSV)")
 def calibrate_from_records(service: ServiceDep, settings: SettingsDep, response: Response,

@@ -191,3 +191,47 @@ def test_operator_placed_links_loops_and_fifos_in_modes(api, small_case, tmp_pat
         # An upload named like the FIFO is refused at once (it was read, and hung for ever).
         resp = client.post("/api/modes", files={"file": ("pipe.json", _modes(0))})
         assert resp.status_code == 409
+
+
+def test_a_full_queue_is_a_429_with_retry_after(api, small_case, long_case, wait_job):
+    with api(executor="process", max_workers=1, max_queued_jobs=2) as client:
+        running = client.post("/api/jobs", json=long_case(small_case())).json()["id"]
+        wait_job(client, running, until=lambda j: j["status"] == "running", timeout=60)
+        queued = [client.post("/api/jobs", json=small_case()).json()["id"] for _ in range(2)]
+        for path, body in (("/api/jobs", small_case()), ("/api/sweeps", {"base": small_case(), "grid": {
+                "vehicles.0.speed": [5.0]}}), ("/api/reproductions/table2", {"seeds": [1]})):
+            full = client.post(path, json=body)
+            assert full.status_code == 429 and int(full.headers["retry-after"]) > 0, full.text
+            assert "AXLELOAD_MAX_QUEUED_JOBS" in full.json()["detail"]
+        assert client.post(f"/api/jobs/{running}/rerun").status_code == 429
+        assert client.get("/api/jobs").json()["total"] == 3
+        client.delete(f"/api/jobs/{queued[0]}")  # room again
+        assert client.post("/api/jobs", json=small_case()).status_code == 201
+        client.delete(f"/api/jobs/{running}")
+
+
+def test_an_npz_bomb_is_refused_from_its_headers(api, tmp_path):
+    import io
+    import resource
+
+    import numpy as np
+
+    buf = io.BytesIO()  # 2 × 2000 × 4000 zeros: 128 MB of arrays in a few hundred kB (built in chunks)
+    np.savez_compressed(buf, shapes=np.broadcast_to(np.float64(0.0), (2, 2000, 4000)), frequencies_hz=[1.0, 2.0])
+    bomb = buf.getvalue()
+    assert len(bomb) < 300_000
+    with api() as client:
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        t0 = time.monotonic()
+        resp = client.post("/api/modes", files={"file": ("bomb.npz", bomb)})
+        elapsed = time.monotonic() - t0
+        grown_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
+        assert resp.status_code == 422 and "AXLELOAD_MAX_MODES_VALUES" in resp.json()["detail"][0]["msg"], resp.text
+        print(f"bomb refused in {elapsed:.3f} s, peak memory +{grown_kb / 1000:.1f} MB")
+        assert elapsed < 1.0 and grown_kb < 50_000, (elapsed, grown_kb)
+        text = b"x,y,mode_1\n" + b"0,0,0\n" * 5_000_000  # 15 M numbers of CSV in 30 MB
+        resp = client.post("/api/modes", files={"file": ("big.csv", text)})
+        assert resp.status_code == 422 and "AXLELOAD_MAX_MODES_VALUES" in resp.text
+        assert not any((tmp_path / "modes").iterdir())
+        ok = client.post("/api/modes", files={"file": ("m.json", _modes(0))})
+        assert ok.status_code == 201, ok.text
