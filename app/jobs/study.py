@@ -195,11 +195,17 @@ def study_chunk_task(source, prepared, n_trucks: int, seed: int, indices: range,
         return study.study_rows(setting, prepared, n_trucks, seed, indices, cache_dir=cache_dir, progress=progress)
 
 
-def run_study_chunked(runner, setting, n_trucks: int, seed: int, cache_dir=None, progress=None) -> dict:
-    """A whole study on ``runner`` (the CLI's ``--workers`` / ``--dask``): the preparation on one worker,
-    then chunks of trucks; the same result as :func:`core.run_study`."""
-    future = runner.submit(prepare_study_task, setting, n_trucks, seed, cache_dir)
-    prepared = future.result()
+def run_study_chunked(runner, setting, n_trucks: int, seed: int, cache_dir=None, progress=None,
+                      timings: dict | None = None) -> dict:
+    """A whole study on ``runner`` (the CLI's ``--workers`` / ``--dask``): the preparation on one worker
+    (the others start meanwhile), then chunks of trucks; the same result as :func:`core.run_study`.
+    ``timings`` (a dict, optional) receives the wall times of the two parts (``prepare_s``, ``trucks_s``)."""
+    from core import study
+
+    started_at = time.perf_counter()
+    runner.prestart(tasks.preload)
+    prepared = runner.submit(prepare_study_task, setting, n_trucks, seed, cache_dir).result()
+    prepared_at = time.perf_counter()
     rows: dict[int, dict] = {}
     run = ChunkedRun(runner, study_chunk_task, lambda chunk: (setting, prepared, n_trucks, seed, chunk, cache_dir),
                      (lambda f: progress(f) is not False) if progress is not None else None)
@@ -212,6 +218,6 @@ def run_study_chunked(runner, setting, n_trucks: int, seed: int, cache_dir=None,
         raise exc.cause from None
     finally:
         run.stop()
-    from core import study
-
+    if timings is not None:
+        timings.update(prepare_s=prepared_at - started_at, trucks_s=time.perf_counter() - prepared_at)
     return study.summarise_study(setting, prepared, n_trucks, seed, [rows[i] for i in sorted(rows)])

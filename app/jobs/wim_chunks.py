@@ -74,7 +74,9 @@ def weigh_file_chunked(runner, data: dict, record, expected_s: float | None, cac
     from core import weigh_file
 
     from ..schemas.wim import WimCaseSchema
+    from ..tasks import preload
 
+    runner.prestart(preload)
     opts = data["options"]
     chunks = window_chunks(expected_s, opts["window"], opts["overlap"], runner.workers)
     run = ChunkedRun(runner, wim_windows_task, args_of_ranges(chunks, data, record, cache_dir, attachments, keep_forces),
