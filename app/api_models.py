@@ -42,6 +42,9 @@ ERRORS: dict[int | str, dict] = {
     403: {"model": Problem, "description": "A cross-origin request that changes data"},
     413: {"model": Problem, "description": "The request body is over the size limit"},
     422: {"model": ValidationProblem, "description": "A field breaks the schema or a work limit"},
+    503: {"model": Problem, "description": "The job store is busy (locked by another process for over 30 s) or the "
+                                          "work cannot be done now: try again after Retry-After"},
+    507: {"model": Problem, "description": "No space left in the service's data directory: delete finished jobs"},
 }
 NOT_FOUND = {404: {"model": Problem, "description": "No such job (or case)"}}
 CONFLICT = {409: {"model": Problem, "description": "The job has no result (yet): it is not successful"}}

@@ -98,6 +98,25 @@ class Redactor:
         return text if len(text) <= MAX_ERROR_CHARS else text[:MAX_ERROR_CHARS - 1] + "…"
 
 
+#: What a user is told when the data directory's disk is full (a job's end, a 507).
+DISK_FULL = ("no space left in the service's data directory; delete finished jobs (DELETE /api/jobs/{id}) to free "
+             "space, then run it again")
+
+
+def disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` says the disk is full: ENOSPC or EDQUOT, or SQLite's "database or disk is full"."""
+    import errno
+
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return True
+    return "database or disk is full" in str(exc)
+
+
+def store_busy(exc: BaseException) -> bool:
+    """Whether ``exc`` is the job store being locked or unreachable for now (SQLite locked by another process)."""
+    return type(exc).__name__ == "OperationalError" and not disk_full(exc)
+
+
 def error_text(exc: BaseException, redact=lambda s: s) -> str:
     """What a user is told about a failed job: the field and the reason, no class names or tracebacks."""
     if isinstance(exc, (CaseError, InputError)):
@@ -111,5 +130,7 @@ def error_text(exc: BaseException, redact=lambda s: s) -> str:
         return redact(str(exc))
     if isinstance(exc, MemoryError):
         return "the worker ran out of memory"
+    if disk_full(exc):
+        return DISK_FULL
     return redact(f"unexpected error in the worker ({str(exc) or type(exc).__name__}); the service log has "
                   "the details")

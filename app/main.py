@@ -14,11 +14,12 @@ from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from starlette.routing import compile_path
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import OperationalError
 
 from core import __version__
 from core import CaseError
 
-from .errors import FilesMissing, InputError, QueueFull, encodable
+from .errors import DISK_FULL, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy
 from .http_cache import CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .security import Guard
@@ -136,6 +137,20 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
     @app.exception_handler(FilesMissing)
     async def _files_missing(_request: Request, exc: FilesMissing):
         return JSONResponse(status_code=404, content={"detail": str(exc)})
+
+    @app.exception_handler(OSError)
+    @app.exception_handler(OperationalError)
+    async def _storage_error(_request: Request, exc: Exception):
+        # A full disk is a 507 saying how to free space; the job store locked for longer than its timeout
+        # (30 s) a 503, try again; any other storage error stays a 500 (and is logged).
+        if disk_full(exc):
+            return JSONResponse(status_code=507, content={"detail": DISK_FULL})
+        if store_busy(exc):
+            log.warning("job store unavailable: %s", exc)
+            return JSONResponse(status_code=503, content={"detail": "the job store is busy or unavailable; try again"},
+                                headers={"Retry-After": "10"})
+        log.error("storage error", exc_info=exc)
+        return JSONResponse(status_code=500, content={"detail": "Internal Server Error"})
 
     @app.exception_handler(QueueFull)
     async def _queue_full(_request: Request, exc: QueueFull):

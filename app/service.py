@@ -449,8 +449,9 @@ class JobService:
                 self.runner.cancel(f)
             return "dismissed", self.store.get(job_id)
         job = self._require(job_id)
-        self.store.delete(job_id)
+        # The files first: on a full disk their space is what lets the store's own write succeed.
         shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
+        self.store.delete(job_id)
         return "deleted", job
 
     # -- storage upkeep -------------------------------------------------------------------------

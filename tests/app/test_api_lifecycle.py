@@ -235,3 +235,46 @@ def test_an_npz_bomb_is_refused_from_its_headers(api, tmp_path):
         assert not any((tmp_path / "modes").iterdir())
         ok = client.post("/api/modes", files={"file": ("m.json", _modes(0))})
         assert ok.status_code == 201, ok.text
+
+
+def _store_error(text: str):
+    import sqlite3
+
+    from sqlalchemy.exc import OperationalError
+
+    def fail(*_args, **_kwargs):
+        raise OperationalError("INSERT INTO jobs ...", {}, sqlite3.OperationalError(text))
+
+    return fail
+
+
+def test_a_full_disk_and_a_locked_store_are_507_and_503_not_500(api, small_case, wait_job, tmp_path, monkeypatch):
+    import errno
+
+    with api() as client:
+        service = client.app.state.service
+        done = client.post("/api/jobs", json=small_case()).json()["id"]
+        assert wait_job(client, done)["status"] == "successful"
+        create = service.store.create
+        with monkeypatch.context() as patch:
+            patch.setattr(service.store, "create", _store_error("database is locked"))
+            busy = client.post("/api/jobs", json=small_case())
+            assert busy.status_code == 503 and busy.headers["retry-after"] == "10", busy.text
+            patch.setattr(service.store, "create", _store_error("database or disk is full"))
+            full = client.post("/api/jobs", json=small_case())
+            assert full.status_code == 507 and "DELETE /api/jobs" in full.json()["detail"], full.text
+            # A DELETE frees the job's files first: on a full disk the space comes back even if the
+            # store cannot write its own change yet.
+            patch.setattr(service.store, "delete", _store_error("database or disk is full"))
+            assert client.delete(f"/api/jobs/{done}").status_code == 507
+            assert not (tmp_path / "jobs" / done).exists()
+
+            def no_space(*_args):
+                raise OSError(errno.ENOSPC, "No space left on device")
+
+            patch.setattr(service.store, "create", create)
+            patch.setattr(service.kinds["simulate"], "store_result", no_space)
+            job = client.post("/api/jobs", json=small_case()).json()["id"]
+            failed = wait_job(client, job)
+            assert failed["status"] == "failed" and failed["error"].startswith("no space left"), failed
+        assert client.delete(f"/api/jobs/{done}").status_code == 204
