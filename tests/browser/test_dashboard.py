@@ -136,9 +136,9 @@ def test_refused_case_shows_the_api_errors_and_creates_no_job(dashboard, client)
     el("run-button").click()
     errors = el("form-errors")
     errors.wait_for(state="visible")
-    assert "vehicles.0.speed: Input should be greater than 0" in errors.inner_text()
+    assert "vehicles.0.speed: Input should be greater than or equal to 0.001" in errors.inner_text()  # the speed bound
     speed_field = dashboard.page.locator("[data-field-path='vehicles.0.speed']")
-    assert "greater than 0" in speed_field.locator(".field-error").inner_text()
+    assert "greater than or equal to 0.001" in speed_field.locator(".field-error").inner_text()
     assert el("vehicle-0-speed").get_attribute("aria-invalid") == "true"
 
     el("vehicle-0-speed").fill("10")
@@ -146,7 +146,7 @@ def test_refused_case_shows_the_api_errors_and_creates_no_job(dashboard, client)
     el("run-button").click()
     dashboard.page.wait_for_function(
         "() => document.querySelector('[data-testid=form-errors]').innerText.includes('vehicles.0.mass')")
-    assert "vehicles.0.mass: Input should be greater than 0" in errors.inner_text()
+    assert "vehicles.0.mass: Input should be greater than or equal to 1" in errors.inner_text()  # the mass bound
     assert dashboard.job_posts() == 2
     assert client.get("/api/jobs").json()["total"] == total
 

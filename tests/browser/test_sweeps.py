@@ -179,7 +179,7 @@ def test_bad_sweep_value_shows_the_api_message(dashboard, client):
     el("sweep-values").fill("5, -1")
     el("sweep-run").click()
     dashboard.page.wait_for_function(
-        "() => document.querySelector('[data-testid=sweep-errors]').innerText.includes('greater than 0')")
+        "() => document.querySelector('[data-testid=sweep-errors]').innerText.includes('greater than or equal to 0.001')")
     text = el("sweep-errors").inner_text()
     assert "refused the sweep" in text
     assert "grid entry “vehicles.0.speed”" in text and "vehicles.0.speed=-1" in text
