@@ -78,9 +78,26 @@ class SweepTable:
         self._written = time.monotonic()
 
     def close(self, reason: str) -> None:
-        """The sweep stops here: the rows it did not finish become ``not_run`` (``reason`` says why)."""
+        """The sweep stops here: the rows it did not finish become ``not_run`` (``reason`` says why), and
+        what their cases wrote before it stopped is removed."""
         self.rows = [_not_run(r, reason) for r in self.rows]
         self.write()
+        drop_unrun_results(self.path.parent, self.rows)
+
+
+def drop_unrun_results(directory: Path, rows: list[dict]) -> int:
+    """Remove the files of cases whose rows say ``not_run`` (a case a worker finished writing just as
+    its sweep stopped: its row cannot say so); returns how many files."""
+    cases = Path(directory) / "cases"
+    if not cases.is_dir():
+        return 0
+    unrun = {f"{r['index']:05d}" for r in rows if r.get("status") == "not_run"}
+    removed = 0
+    for path in cases.iterdir():
+        if path.name.split(".", 1)[0] in unrun:
+            path.unlink(missing_ok=True)
+            removed += 1
+    return removed
 
 
 def _not_run(row: dict, reason: str) -> dict:
@@ -99,6 +116,10 @@ def close_sweep_table(path: Path, reason: str) -> bool:
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return False
     write_json_atomic(table, path)
+    try:
+        drop_unrun_results(path.parent, table["rows"])
+    except (OSError, KeyError, TypeError, ValueError):  # a row without a usable index: nothing to match
+        pass
     return True
 
 

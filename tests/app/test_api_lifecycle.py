@@ -278,3 +278,25 @@ def test_a_full_disk_and_a_locked_store_are_507_and_503_not_500(api, small_case,
             failed = wait_job(client, job)
             assert failed["status"] == "failed" and failed["error"].startswith("no space left"), failed
         assert client.delete(f"/api/jobs/{done}").status_code == 204
+
+
+def test_results_of_cases_whose_rows_say_not_run_are_removed(api, tmp_path):
+    import json
+
+    from app.jobs.sweep_run import SWEEP_SCHEMA
+
+    store = JobStore(Settings(data_dir=tmp_path).resolved_database_url)
+    job = store.create("sweep", {"sweep": {"grid": {"vehicles.0.speed": [5.0, 6.0]}}, "n_cases": 2})
+    assert store.mark_running(job.id)
+    rows = [{"index": 0, "values": {"vehicles.0.speed": 5.0}, "status": "successful"},
+            {"index": 1, "values": {"vehicles.0.speed": 6.0}, "status": "pending"}]
+    directory = tmp_path / "jobs" / job.id
+    (directory / "cases").mkdir(parents=True)
+    (directory / "result.json").write_text(json.dumps({"schema": SWEEP_SCHEMA, "parameters": ["vehicles.0.speed"],
+                                                       "n_cases": 2, "complete": False, "n_done": 1, "rows": rows}))
+    for name in ("00000.json", "00000.npz", "00001.json", "00001.npz", "00001.views.json"):
+        (directory / "cases" / name).write_text("{}")  # case 1 was written as the service died
+    store.dispose()
+    with api() as client:
+        assert client.get(f"/api/jobs/{job.id}/result").json()["rows"][1]["status"] == "not_run"
+        assert sorted(p.name for p in (directory / "cases").iterdir()) == ["00000.json", "00000.npz"]
