@@ -357,6 +357,10 @@ def identify_case_records(bridge, case, records: Records):
                             influence_lines=lines)
 
 
+#: The model and axle paths of an identification from measured records, in words (there is no
+#: simulation to compare them with: not "the simulating model" nor "exact paths").
+MEASURED_MODEL = "the case's bridge model (measured records: its error is not known)"
+MEASURED_PATHS = "axle paths from the case's vehicles (speeds, spacings and entry times as given)"
 #: Why a result from measured records has no noise settings.
 NOISE_NOTE = "not applied: measured records carry their own noise"
 
@@ -409,9 +413,12 @@ def identify_case(case, records: Records, cache_dir=None) -> dict:
     ident, paths = identify_case_records(bridge, case, records)
     out = measured_result_dict(bridge, records, ident, paths, case.vehicles)
     block = out["identification"]
-    block["model"] = {"label": model_label(model), "simulating_model": None,
+    # Measured records have no simulating model to be (or not be): the label says what the model is.
+    label = MEASURED_MODEL if model is None or model.is_simulating_model else model_label(model)
+    block["model"] = {"label": label, "simulating_model": None,
                       "note": "measured records: the model is the case's bridge" + (
                           "" if model is None else " with identification.model applied")}
+    block["kinematics"] = {"source": "given", "label": MEASURED_PATHS}
     if case.kinematics is not None and case.kinematics.source == "detectors":
         from ..field.detectors import estimate
 

@@ -38,6 +38,10 @@ def test_identify_from_uploaded_measurements(api, small_case, wait_job, tmp_path
         assert res["schema"] == "axleload.result/1"
         assert res["time"] == simulation.to_dict()["time"]
         assert res["identification"]["inertia"] == inertia and res["identification"]["noise"] is None
+        # measured records: no simulating model, no exact paths to speak of
+        assert not res["identification"]["model"]["label"].startswith("simulating model")
+        assert res["identification"]["kinematics"]["source"] == "given"
+        assert "exact" not in res["identification"]["kinematics"]["label"]
         (axle,) = res["axles"]
         identified = np.array([np.nan if v is None else v for v in axle["identified_force"]])
         on = np.isfinite(identified)
