@@ -9,7 +9,8 @@ In order:
 2. **Bearer token** (when ``api_token`` is set) for everything under ``/api/`` that reads or writes
    jobs or computes (all but ``/api/health`` and ``/api/presets``). 401 otherwise.
 3. **Same origin** for requests that change state (POST, PUT, PATCH, DELETE): a browser's
-   ``Origin`` (or, without one, its ``Referer``) must have this request's scheme, host and port;
+   ``Origin`` (or, without one, its ``Referer``) must have this request's scheme (as a TLS-terminating
+   proxy forwards it), host and port;
    another site, several ``Origin`` headers or ``Sec-Fetch-Site: cross-site`` are refused, so a
    page elsewhere cannot submit a form (multipart needs no CORS preflight) to this service. 403.
 4. **Body size**, enforced while the body is read: over the limit the app gets no more of it and
@@ -84,6 +85,26 @@ def _host_name(host: str) -> str:
     return "" if parsed is None else parsed[0]
 
 
+#: Headers a reverse proxy adds (a browser page cannot add them to a cross-site form or fetch without CORS).
+_PROXY_HEADERS = ("x-forwarded-for", "x-forwarded-host", "x-real-ip", "forwarded", "via")
+
+
+def _request_scheme(scope, headers: dict, claimed: str) -> str:
+    """The scheme the browser used: the proxy's ``X-Forwarded-Proto`` (or ``Forwarded: proto=``) when it
+    says; an ``https`` origin through a proxy that terminates TLS without saying so (it adds
+    ``X-Forwarded-For``, ``Via``, ...); else the connection's own."""
+    forwarded = headers.get("x-forwarded-proto", "").split(",")[0].strip().lower()
+    if not forwarded:
+        match = re.search(r"proto=\"?(https?)", headers.get("forwarded", ""), re.IGNORECASE)
+        forwarded = match.group(1).lower() if match else ""
+    if forwarded in DEFAULT_PORTS:
+        return forwarded
+    scheme = scope.get("scheme", "http")
+    if scheme == "http" and claimed.lower().startswith("https://") and any(h in headers for h in _PROXY_HEADERS):
+        return "https"
+    return scheme
+
+
 def _origin_of(url: str) -> tuple[str, str, int] | None:
     """(scheme, host, port) of an Origin or Referer, the port defaulted by the scheme; None if unreadable."""
     try:
@@ -132,7 +153,7 @@ class Guard:
             claimed = headers.get("referer")
             if claimed is None:
                 return True
-        scheme = scope.get("scheme", "http")
+        scheme = _request_scheme(scope, headers, claimed)
         parsed = parse_host(host)
         if parsed is None or scheme not in DEFAULT_PORTS:
             return False

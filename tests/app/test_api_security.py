@@ -189,3 +189,17 @@ def test_redoc_loads_nothing_from_elsewhere(api):
         assert b"cdn.redoc.ly" not in bundle.content and b"https://cdn" not in bundle.content
         assert b"redocly logo" in bundle.content  # (the same bundle, its logo an inline image now)
         assert '"validatorUrl": null' in client.get("/docs").text
+
+
+def test_https_origins_through_a_tls_terminating_proxy(api, small_case):
+    with api(allowed_hosts="bridges.example.org") as client:
+        public = {"host": "bridges.example.org", "origin": "https://bridges.example.org"}
+        for proxy in ({"x-forwarded-proto": "https"}, {"forwarded": "for=10.0.0.2;proto=https"},
+                      {"x-forwarded-for": "10.0.0.2"}, {"via": "1.1 proxy"}):
+            assert client.post("/api/jobs", json=small_case(), headers={**public, **proxy}).status_code == 201, proxy
+        for headers in ({**public},  # no proxy said anything: the connection's own scheme (http)
+                        {**public, "x-forwarded-proto": "http"},
+                        {"host": "bridges.example.org", "origin": "http://bridges.example.org",
+                         "x-forwarded-proto": "https"},
+                        {"host": "bridges.example.org", "origin": "https://evil.example", "x-forwarded-for": "1.2.3.4"}):
+            assert client.post("/api/jobs", json=small_case(), headers=headers).status_code == 403, headers
