@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 import platform
+import resource
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -33,18 +35,26 @@ def timed(runner_of, n_trucks: int) -> tuple[dict, float, dict]:
     """The study on a new runner: its result, the whole wall time (the runner's start included) and the
     wall times of its preparation (calibration, while the other workers start) and of its trucks."""
     from app.jobs.study import run_study_chunked
+    from app.runner import ProcessRunner
     from core import baseline_setting
 
     started, parts = time.perf_counter(), {}
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
     runner = runner_of()
     try:
         study = run_study_chunked(runner, baseline_setting(), n_trucks, SEED, timings=parts)
     finally:
         runner.shutdown()
-    return study, time.perf_counter() - started, {k: round(v, 2) for k, v in parts.items()}
+    wall = time.perf_counter() - started
+    if isinstance(runner, ProcessRunner):  # its workers are reaped by shutdown(): their CPU time is counted
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        parts["workers_cpu_s"] = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
+    return study, wall, {k: round(v, 2) for k, v in parts.items()}
 
 
-def run(n_trucks: int) -> dict:
+def run(n_trucks: int, repeats: int = 3) -> dict:
+    """Each executor ``repeats`` times, interleaved (1 worker, 2 workers, Dask, then again): medians, and
+    the efficiency of each round."""
     from distributed import LocalCluster
 
     from app.runner import DaskRunner, ProcessRunner
@@ -52,60 +62,74 @@ def run(n_trucks: int) -> dict:
 
     modal_model(baseline_setting().bridge)  # the truth's modes in the disk cache before any timing
     load_before = os.getloadavg()[0]
-    runs, studies = [], []
-    for label, workers, runner_of in (("process pool", 1, lambda: ProcessRunner(1)),
-                                      ("process pool", 2, lambda: ProcessRunner(2))):
-        study, wall, parts = timed(runner_of, n_trucks)
-        studies.append(study)
-        runs.append({"executor": label, "workers": workers, "wall_s": round(wall, 2), **parts})
+    executors = (("process pool", 1, lambda: ProcessRunner(1)), ("process pool", 2, lambda: ProcessRunner(2)),
+                 ("Dask LocalCluster", 2, None))
+    times: list[list[dict]] = [[] for _ in executors]
+    studies = []
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
     try:
-        study, wall, parts = timed(lambda: DaskRunner(cluster.scheduler_address), n_trucks)
+        for _round in range(repeats):
+            for k, (_label, _workers, runner_of) in enumerate(executors):
+                study, wall, parts = timed(runner_of or (lambda: DaskRunner(cluster.scheduler_address)), n_trucks)
+                studies.append(study)
+                times[k].append({"wall_s": round(wall, 2), **parts})
     finally:
         cluster.close()
-    studies.append(study)
-    runs.append({"executor": "Dask LocalCluster", "workers": 2, "wall_s": round(wall, 2), **parts,
-                 "note": "cluster started before the timing"})
     same = all(json.dumps(s, sort_keys=True) == json.dumps(studies[0], sort_keys=True) for s in studies)
+    runs = [{"executor": label, "workers": workers,
+             **{key: round(statistics.median(t[key] for t in times[k]), 2)
+                for key in ("wall_s", "prepare_s", "trucks_s", "workers_cpu_s") if key in times[k][0]},
+             "each": times[k]} for k, (label, workers, _r) in enumerate(executors)]
+    runs[2]["note"] = "cluster started before the timing (its workers' CPU time is not measured)"
+    rounds = [round(times[0][i]["wall_s"] / (2.0 * times[1][i]["wall_s"]), 3) for i in range(repeats)]
     one, two = runs[0]["wall_s"], runs[1]["wall_s"]
-    return {"trucks": n_trucks, "seed": SEED, "runs": runs, "identical_results": same,
-            "efficiency_2_workers": round(one / (2.0 * two), 3),
+    return {"trucks": n_trucks, "seed": SEED, "repeats": repeats, "runs": runs, "identical_results": same,
+            "efficiency_2_workers": round(one / (2.0 * two), 3), "efficiency_each_round": rounds,
             "efficiency_2_workers_trucks": round(runs[0]["trucks_s"] / (2.0 * runs[1]["trucks_s"]), 3),
             "dask_over_pool": round(runs[2]["wall_s"] / two, 3),
             "per_truck_s_1_worker": round(runs[0]["trucks_s"] / n_trucks, 3),
             "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                         "load_average_before": round(load_before, 2), "load_average_after": round(os.getloadavg()[0], 2)},
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-            "command": f"python benchmarks/study_scale.py {n_trucks}"}
+            "command": f"python benchmarks/study_scale.py {n_trucks} {repeats}"}
 
 
 def section(res: dict) -> list[str]:
     rows = [f"| {r['executor']} | {r['workers']} | {r['wall_s']:.1f} | {r['prepare_s']:.1f} | {r['trucks_s']:.1f} |"
-            f" {r['trucks_s'] / res['trucks']:.3f} |" for r in res["runs"]]
+            f" {r['trucks_s'] / res['trucks']:.3f} | {_cpu(r)} |" for r in res["runs"]]
     m = res["machine"]
     return [
         BEGIN,
         "## The accuracy study over workers (issue 18)",
         "",
         (f"`{res['command']}` ({res['date']}): the baseline realistic study, {res['trucks']} trucks, seed {res['seed']},"
-         " in chunks of trucks (`axleload study accuracy --workers N` / `--dask ADDRESS`), wall times including the"
-         f" workers' start and their first modes; {m['cpus']} CPUs shared with other users (load average"
+         " in chunks of trucks (`axleload study accuracy --workers N` / `--dask ADDRESS`), medians of"
+         f" {res['repeats']} rounds (the three executors in turn), wall times including the workers' start and their"
+         f" first modes; {m['cpus']} CPUs shared with other users (load average"
          f" {m['load_average_before']:.1f} before, {m['load_average_after']:.1f} after), so {res['trucks']} trucks"
          " rather than the issue's 1000."),
         "",
-        "| Executor | Workers | Wall (s) | of which: calibration (s) | trucks (s) | per truck (s) |",
-        "|---|---|---|---|---|---|",
+        ("| Executor | Workers | Wall (s) | of which: workers' start and calibration (s) | trucks (s) | trucks per"
+         " truck (s) | workers' CPU (s) |"),
+        "|---|---|---|---|---|---|---|",
         *rows,
         "",
-        (f"Efficiency of the split, 2 workers against 1 (wall 1 / (2 × wall 2), one run):"
-         f" {res['efficiency_2_workers']:.2f} for the whole run, {res['efficiency_2_workers_trucks']:.2f} for the trucks"
+        (f"Efficiency of the split, 2 workers against 1 (wall 1 / (2 × wall 2), medians of one run):"
+         f" {res['efficiency_2_workers']:.2f} for the whole run (each round:"
+         f" {', '.join(f'{e:.2f}' for e in res['efficiency_each_round'])}), {res['efficiency_2_workers_trucks']:.2f} for the trucks"
          " (after the calibration, during which the other worker starts; target ≥ 0.80); the Dask cluster took"
          f" {res['dask_over_pool']:.2f}× the 2-worker pool's time. The three results are"
          f" {'identical' if res['identical_results'] else 'NOT identical'} (accuracy.json compared as text). The"
-         " other users' load changes from one second to the next, so the ratio of one run may be off either way"
-         " (above 1 means the 1-worker run was slowed more than the 2-worker one)."),
+         " other users' load changes from one second to the next, so the ratio of one round may be off either way"
+         " (above 1: the 1-worker run was slowed more than the 2-worker one). The workers' CPU time (user + system,"
+         " the pool's processes) says what the split costs in work: about the same on 1 and 2 workers means little"
+         " is spent on the split itself, and a wall time that does not halve means the second core was not free."),
         END,
     ]
+
+
+def _cpu(row: dict) -> str:
+    return f"{row['workers_cpu_s']:.1f}" if "workers_cpu_s" in row else "–"
 
 
 def write_doc(lines: list[str]) -> None:
@@ -124,7 +148,7 @@ def main() -> None:
         write_doc(section(json.loads(OUT.read_text())))
         return
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 80
-    res = run(n)
+    res = run(n, int(sys.argv[2]) if len(sys.argv) > 2 else 3)
     OUT.write_text(json.dumps(res, indent=1) + "\n")
     write_doc(section(res))
     print(json.dumps(res, indent=1))

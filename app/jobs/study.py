@@ -58,6 +58,18 @@ class Study(JobKind):
     def submitted(self, params: dict) -> dict:
         return params["study"]
 
+    def interrupted(self, job_id: str) -> None:
+        # Its partial result keeps the trucks it finished, saying why the others are missing.
+        path = self.service.result_file(job_id)
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return
+        if isinstance(doc, dict) and doc.get("complete") is False and not doc.get("stopped"):
+            doc["stopped"] = ("the service was shut down before it finished" if self.service.closing
+                              else "the service restarted before it finished")
+            write_json_atomic(doc, path)
+
     def _run(self, job_id: str, data: dict, attachments: dict | None) -> None:
         service, store = self.service, self.service.store
         source = {"request": data, "attachments": attachments}
