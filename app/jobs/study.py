@@ -21,7 +21,7 @@ from contextlib import contextmanager
 from core import write_json_atomic
 
 from .. import tasks
-from ..errors import error_text
+from ..errors import InputError, error_text
 from ..runner import JobCancelled
 from ..schemas import StudyRequestSchema
 from ..tasks import started
@@ -47,6 +47,7 @@ class Study(JobKind):
             request = request.model_copy(update={"case": service.check_case(request.case, "case.")})
         data = request.model_dump(mode="json")
         attachments = service.attachments(data["case"]) if data["case"] is not None else None
+        check_layout(request)
         job = self.create({"study": data}, data)
         threading.Thread(target=self._run, args=(job.id, data, attachments), daemon=True,
                          name=f"study-{job.id[:8]}").start()
@@ -118,6 +119,23 @@ class Study(JobKind):
             partial.write(reason if not self.service.closing else "the service was shut down before it finished")
         except OSError as exc:
             log.warning("study %s: could not write its partial result: %s", job_id, exc)
+
+
+def check_layout(request: StudyRequestSchema) -> None:
+    """Refuse (a 422) a study whose stations cannot identify its trucks, before it is queued, when the
+    bridge's span is known without its modes (else the study's first task refuses it)."""
+    from core import CaseError, setting_from_case, study
+
+    if request.case is None:
+        return
+    setting = setting_from_case(request.case.to_core())
+    length = getattr(setting.bridge, "length_m", None)
+    if length is None:
+        return
+    try:
+        study.check_study(setting, request.trucks, request.seed, length_m=float(length))
+    except CaseError as exc:
+        raise InputError(f"case.{exc.field}", exc.message) from None
 
 
 class PartialStudy:

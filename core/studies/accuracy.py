@@ -195,13 +195,16 @@ def study_trucks(n_trucks: int, seed: int = 0, indices=None) -> list:
     return [drawn[i] for i in indices]
 
 
-def check_study(setting: StudySetting, n_trucks: int, seed: int = 0, cache_dir=None) -> None:
+def check_study(setting: StudySetting, n_trucks: int, seed: int = 0, cache_dir=None,
+                length_m: float | None = None) -> None:
     """Refuse a study whose layout cannot work before any truck is simulated: a method that solves each
     instant with fewer stations than some truck puts axles on the span at once
-    (:func:`~core.identification.layout.check_stations_for_axles`, each truck alone)."""
-    truth = modal_model(setting.bridge, cache_dir=cache_dir)
+    (:func:`~core.identification.layout.check_stations_for_axles`, each truck alone). ``length_m``: the
+    bridge's span, if known without its modes (else they are built or read from the cache)."""
+    if length_m is None:
+        length_m = modal_model(setting.bridge, cache_dir=cache_dir).length_m
     trucks = study_trucks(n_trucks, seed)
-    check_stations_for_axles(setting.settings, [t.core_vehicle() for t in trucks], truth.length_m, alone=True)
+    check_stations_for_axles(setting.settings, [t.core_vehicle() for t in trucks], length_m, alone=True)
 
 
 def prepare_study(setting: StudySetting, seed: int = 0, cache_dir=None) -> StudyPreparation:

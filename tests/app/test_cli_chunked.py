@@ -84,3 +84,12 @@ def test_a_dismissed_study_keeps_the_trucks_it_finished(api, wait_job):
         assert kept["stopped"] == "the study was dismissed before it finished" and kept["complete"] is False
         assert kept["n_done"] < 40
         assert client.get(f"/api/jobs/{job['id']}").json()["status"] == "dismissed"
+
+
+def test_the_api_refuses_such_a_study_before_queueing_it(api):
+    with api() as client:
+        resp = client.post("/api/studies", json={"case": presets.preset("baseline"), "trucks": 5, "seed": 1})
+        assert resp.status_code == 422, resp.text
+        detail = resp.json()["detail"][0]
+        assert detail["loc"][-3:] == ["case", "identification", "stations"] and "under-determined" in detail["msg"]
+        assert client.get("/api/jobs").json()["total"] == 0
