@@ -12,16 +12,20 @@ from __future__ import annotations
 import math
 
 from ..tasks import bridge_model, materialised, started
-from .chunks import ChunkedRun, ChunkFailed, chunk_ranges
+from .chunks import ChunkedRun, ChunkFailed
 
-#: Most windows in one task.
-MAX_WINDOWS_PER_CHUNK = 8
+#: Ranges of windows per worker. Each task reads the record from its start and skips the windows
+#: before its range (about 12 % of the weighing's time per second of a CSV record, 0.6 % of an HDF5
+#: one, measured on 60 s of the wim preset's record), so the ranges are few and long: the reading
+#: skipped adds up to half the record per range.
+RANGES_PER_WORKER = 2
 
 
 def window_chunks(expected_s: float | None, window_s: float, overlap_s: float, workers: int) -> list[range]:
     """The ranges of windows handed to the workers (the last one runs to the record's end)."""
     n = 1 if not expected_s else max(1, math.ceil((expected_s - overlap_s) / (window_s - overlap_s)))
-    return chunk_ranges(n, workers, MAX_WINDOWS_PER_CHUNK)
+    size = -(-n // (max(1, workers) * RANGES_PER_WORKER))
+    return [range(start, min(n, start + size)) for start in range(0, n, size)]
 
 
 def wim_windows_task(data: dict, record, first: int, stop: int | None, cache_dir: str | bool | None,
