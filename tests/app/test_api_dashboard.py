@@ -89,7 +89,7 @@ def test_views_hold_the_noisy_records_their_reconstruction_and_the_decomposition
 
 def test_views_follow_detector_kinematics_and_stop_at_another_model(api, small_case, wait_job):
     case = small_case()
-    case["identification"]["kinematics"] = {"source": "detectors", "positions": [-12.0, -8.0, -4.0],
+    case["identification"]["kinematics"] = {"source": "detectors", "positions": [-9.0, -6.0, -3.0],  # every axle passes them (it starts at -10 m)
                                             "resolution": 0.001}
     other = small_case()
     other["identification"]["model"] = {"stiffness_factor": 1.1}

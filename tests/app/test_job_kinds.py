@@ -11,7 +11,7 @@ from app.tasks import hand_over, started
 
 
 def test_every_kind_the_api_submits_is_registered():
-    assert list(registered()) == ["simulate", "identify", "sweep", "calibrate", "study", "table2", "stream", "wim"]
+    assert list(registered()) == ["simulate", "identify", "sweep", "calibrate", "study", "table2", "stream", "stream_study", "wim"]
 
 
 def count_words_task(words: list[str], out_dir: str | None, progress=None) -> dict:
