@@ -22,9 +22,11 @@ services:
   scheduler:
     image: axleload
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--no-dashboard"]
+    healthcheck: {disable: true}   # the image's asks the service's /api/health
   worker:
     image: axleload
     command: ["dask", "worker", "tcp://scheduler:8786", "--nworkers", "1", "--nthreads", "1", "--no-dashboard"]
+    healthcheck: {disable: true}
     deploy:
       replicas: 2
     depends_on: [scheduler]

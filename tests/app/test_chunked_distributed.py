@@ -100,8 +100,7 @@ def command_line_cluster(tmp_path_factory):
     logs = tmp_path_factory.mktemp("dask-logs")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     commands = [[dask, "scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1], "--no-dashboard"]]
-    commands += [[dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard",
-                  "--name", f"worker-{i}"] for i in (1, 2)]
+    commands += [[dask, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"]] * 2
     procs = []
     try:
         for i, command in enumerate(commands):
