@@ -58,7 +58,7 @@ _MODULES: dict[str, tuple[str, ...]] = {
     "core.wim.traffic": ("TrafficSpec",),
     "core.wim.stream": ("SensorNoise", "StreamTruth", "simulate_stream", "write_forces"),
     "core.wim.formats": ("installation_channels", "read_stream", "write_stream", "iter_windows"),
-    "core.wim.pipeline": ("weigh_record", "weigh_file"),
+    "core.wim.pipeline": ("weigh_record", "weigh_file", "weigh_windows", "merge_windows"),
     "core.wim.report": ("LegalLimits", "WIM_SCHEMA", "write_wim_outputs"),
     "core.studies.stream": ("StreamSetting", "IDEALISED_STREAM", "run_stream_study", "stream_accuracy",
                              "stream_markdown"),

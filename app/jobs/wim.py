@@ -89,7 +89,7 @@ class Weighing(JobKind):
     def _run_windows(self, job_id: str, data: dict, record, chunks: list[range], attachments) -> None:
         """The weighing in ranges of windows on the workers (:mod:`app.jobs.wim_chunks`), then the timeline
         on one; the outputs are those of :func:`run_wim_task`."""
-        from core import weigh_file
+        from core import merge_windows
 
         service, store = self.service, self.service.store
         work = None
@@ -104,7 +104,7 @@ class Weighing(JobKind):
             while work.outstanding:
                 pieces.append(work.next())
             installation = WimCaseSchema.model_validate(data["case"]).to_installation()
-            result = weigh_file.merge(check_ranges(pieces), installation, "the case's bridge")
+            result = merge_windows(check_ranges(pieces), installation, "the case's bridge")
             store.set_progress(job_id, 90.0, "the timeline")
             line = work.one(wim_timeline_task, data, record, result["record"]["duration_s"], attachments)
             line["cars"] = result.get("car_list") or []

@@ -3,7 +3,7 @@
 
 Each task weighs a range of :func:`core.weigh_file`'s windows (:func:`wim_windows_task`: a window's
 events depend only on the window and on whether it is the record's first or last, so each event is
-still taken from exactly one window); ``core.weigh_file.merge`` joins the ranges, in window order,
+still taken from exactly one window); ``core.merge_windows`` joins the ranges, in window order,
 into the serial result. How many windows a record has is estimated from its size; the last range
 runs to the record's end, whatever the estimate.
 """
@@ -30,8 +30,8 @@ def window_chunks(expected_s: float | None, window_s: float, overlap_s: float, w
 
 def wim_windows_task(data: dict, record, first: int, stop: int | None, cache_dir: str | bool | None,
                      attachments: dict[str, bytes] | None = None, keep_forces: bool = True, progress=None) -> dict:
-    """Windows ``first`` .. ``stop - 1`` (None: to the end) of a record weighed (``core.weigh_file.windows``)."""
-    from core import weigh_file
+    """Windows ``first`` .. ``stop - 1`` (None: to the end) of a record weighed (``core.weigh_windows``)."""
+    from core import weigh_windows
 
     from ..schemas.streams import WimOptionsSchema
     from ..schemas.wim import WimCaseSchema
@@ -43,7 +43,7 @@ def wim_windows_task(data: dict, record, first: int, stop: int | None, cache_dir
     with materialised(data["case"], attachments) as case_data, record_file(record) as path:
         installation = WimCaseSchema.model_validate(case_data).to_installation()
         model = bridge_model(installation.bridge, cache_dir)
-        return weigh_file.windows(path, installation, model, model_uncertainty=opts.model_uncertainty,
+        return weigh_windows(path, installation, model, model_uncertainty=opts.model_uncertainty,
                                   window_s=opts.window, overlap_s=opts.overlap, keep_forces=keep_forces,
                                   first=first, stop=stop, progress=(lambda s: progress(min(1.0, s / span)))
                                   if progress is not None and span else None)
@@ -75,7 +75,7 @@ def args_of_ranges(chunks: list[range], data: dict, record, cache_dir, attachmen
 def weigh_file_chunked(runner, data: dict, record, expected_s: float | None, cache_dir=None, attachments=None,
                        keep_forces: bool = False, progress=None) -> dict:
     """A whole record weighed on ``runner`` in ranges of windows: :func:`core.weigh_file`'s result."""
-    from core import weigh_file
+    from core import merge_windows
 
     from ..schemas.wim import WimCaseSchema
     from ..tasks import preload
@@ -95,4 +95,4 @@ def weigh_file_chunked(runner, data: dict, record, expected_s: float | None, cac
     finally:
         run.stop()
     installation = WimCaseSchema.model_validate(data["case"]).to_installation()
-    return weigh_file.merge(check_ranges(pieces), installation, "the case's bridge")
+    return merge_windows(check_ranges(pieces), installation, "the case's bridge")

@@ -210,8 +210,3 @@ def merge_windows(ranges: list[dict], installation: Installation,
                kinematics=installation.kinematics, model=model_label)
     return out
 
-
-# The parallel path, reachable through the public name (``from core import weigh_file``):
-# ``weigh_file.windows`` weighs a range of windows, ``weigh_file.merge`` joins ranges into its result.
-weigh_file.windows = weigh_windows
-weigh_file.merge = merge_windows
