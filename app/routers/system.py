@@ -18,7 +18,8 @@ def health(settings: SettingsDep) -> Health:
 
 @router.get("/presets", response_model=list[PresetInfo])
 def list_presets() -> list[PresetInfo]:
-    return [PresetInfo(name=n, description=presets.describe(n), href=f"/api/presets/{n}") for n in presets.names()]
+    return [PresetInfo(name=n, description=presets.describe(n), href=f"/api/presets/{n}")
+            for n in presets.names() + presets.field_names()]
 
 
 @router.get("/presets/{name}", responses={404: {"model": Problem, "description": "No such preset"}})

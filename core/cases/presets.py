@@ -70,6 +70,24 @@ _VARIANTS: dict[str, tuple[str, dict]] = {
          "identification.stations": ["S4", "S5"]}),
 }
 
+#: Crossings in a field-realistic setting, beside the paper's (not rows of Table 2): name →
+#: (description, dotted-path overrides of the baseline).
+_FIELD_VARIANTS: dict[str, tuple[str, dict]] = {
+    "field-realistic": (
+        "baseline in the accuracy study's realistic setting (docs/accuracy.md): the bridge has 3 % damping, the "
+        "model E x 0.95, density x 1.03, 2 % damping, 24x16 mesh, 10 modes, calibrated with a 3-axle truck at 5 m/s; "
+        "axle detectors at -7, -3.5, 1 m; inertia from accelerometers at S1, S2, S4; all four stations; 2 % noise",
+        {"bridge.damping_ratio": 0.03, "identification.method": "crossing", "identification.inertia": "sensors",
+         "identification.stations": list(STATIONS), "identification.accelerometers": ["S1", "S2", "S4"],
+         "identification.noise.level": 0.02,
+         "identification.model": {"stiffness_factor": 0.95, "mass_factor": 1.03, "damping_ratio": 0.02,
+                                  "n_modes": 10, "mesh": {"nx": 24, "ny": 16},
+                                  "calibration": {"vehicles": [{"kind": "truck", "speed": 5.0,
+                                                                "lateral_position": ROUTES_Y_M["R2"],
+                                                                "start_position": APPROACH_M, "track": 1.8}]}},
+         "identification.kinematics": {"source": "detectors", "positions": [-7.0, -3.5, 1.0], "resolution": 0.001}}),
+}
+
 #: The paper's Table 2 (identification error, %): preset → (deflection, strain). The paper gives one
 #: pair of two-vehicle numbers per vehicle without saying which case; both presets carry them.
 PAPER_TABLE2 = {
@@ -162,28 +180,36 @@ def names() -> list[str]:
     return list(_VARIANTS)
 
 
+def field_names() -> list[str]:
+    """Names of the field-realistic crossings (:data:`_FIELD_VARIANTS`), listed after the paper's."""
+    return list(_FIELD_VARIANTS)
+
+
 def installation_names() -> list[str]:
     """Names of the installation presets (:data:`_INSTALLATIONS`): case files of ``stream simulate``."""
     return list(_INSTALLATIONS)
 
 
 def all_names() -> list[str]:
-    """Every preset: the paper's crossings, then the installations."""
-    return names() + installation_names()
+    """Every preset: the paper's crossings, the field-realistic ones, then the installations."""
+    return names() + field_names() + installation_names()
 
 
 def describe(name: str) -> str:
-    return _INSTALLATIONS[name][0] if name in _INSTALLATIONS else _VARIANTS[name][0]
+    if name in _INSTALLATIONS:
+        return _INSTALLATIONS[name][0]
+    return (_FIELD_VARIANTS if name in _FIELD_VARIANTS else _VARIANTS)[name][0]
 
 
 def preset(name: str) -> dict:
     """The case file of a preset (a fresh copy)."""
     if name in _INSTALLATIONS:
         return copy.deepcopy(_INSTALLATIONS[name][1])
-    if name not in _VARIANTS:
+    variants = _FIELD_VARIANTS if name in _FIELD_VARIANTS else _VARIANTS
+    if name not in variants:
         raise KeyError(f"unknown preset {name!r}; known: {', '.join(all_names())}")
     case = copy.deepcopy(_BASELINE)
-    for path, value in _VARIANTS[name][1].items():
+    for path, value in variants[name][1].items():
         set_path(case, path, value)
     return case
 

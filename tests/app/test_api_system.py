@@ -15,15 +15,19 @@ def test_health(api):
 def test_presets(api):
     with api() as client:
         listing = client.get("/api/presets").json()
-        assert len(listing) == 15
-        assert [p["name"] for p in listing] == presets.names()
+        assert len(listing) == 16
+        assert [p["name"] for p in listing] == presets.names() + ["field-realistic"]
         assert listing[0] == {"name": "baseline", "description": presets.describe("baseline"),
                               "href": "/api/presets/baseline"}
         baseline = client.get("/api/presets/baseline").json()
         assert baseline == presets.preset("baseline")
         assert baseline["bridge"]["kind"] == "plate" and baseline["identification"]["stations"] == ["S5"]
-        two = client.get(listing[-1]["href"]).json()
+        two = client.get(listing[-2]["href"]).json()
         assert len(two["vehicles"]) == 2
+        field = client.get(listing[-1]["href"]).json()
+        assert field == presets.preset("field-realistic")
+        assert field["identification"]["model"]["calibration"]["vehicles"][0]["kind"] == "truck"
+        assert field["identification"]["kinematics"]["source"] == "detectors"
         assert client.get("/api/presets/nope").status_code == 404
 
 
