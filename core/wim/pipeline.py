@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..errors import CaseError
-from .events import Event, FindSettings, find_vehicles
+from .events import LIGHT_GROSS_N, Event, FindSettings, find_vehicles
 from .installation import Installation
 from .record import StreamRecord
 from .weigh import EventVehicle, weigh_event
@@ -46,11 +46,15 @@ def _vehicle_entry(veh, weights, event_index: int, residual: float, warnings: li
 
 def weigh_events(events: list[Event], installation: Installation, model, model_uncertainty: float = 0.0,
                  first_index: int = 0, keep_forces: bool = False,
-                 progress: Callable[[float], None] | None = None) -> dict:
+                 progress: Callable[[float], None] | None = None, light_gross_n: float = LIGHT_GROSS_N) -> dict:
     """Weigh found events; returns the partial result (``vehicles``, ``cars``, ``car_list``, ``events``).
 
     ``keep_forces`` adds each weighed vehicle's time-varying forces (``forces_n``, per axle) and its
     window's time axis to its entry (for plots; not written to ``vehicles.json``).
+
+    A vehicle found as a truck whose weighed gross weight is below ``light_gross_n`` is counted as a
+    car after all: the kind was first told from the lateral fit's rough loads, which a heavy truck
+    beside a car can lend it; the weighing, every vehicle of the event together, is the better estimate.
     """
     vehicles, cars, event_rows = [], [], []
     for k, ev in enumerate(events):
@@ -75,6 +79,12 @@ def weigh_events(events: list[Event], installation: Installation, model, model_u
                 weighed = None
             if weighed is not None:
                 row["residual_percent"] = weighed.residual_percent
+                light = [i for i in trucks if weighed.vehicles[i].gross_weight_n < light_gross_n]
+                for i in light:
+                    v = ev.vehicles[i]
+                    cars.append({"arrival_s": float(v.arrival_s), "lane": int(v.lane), "event": index})
+                trucks = [i for i in trucks if i not in light]
+                row.update(trucks=len(trucks), cars=len(ev.vehicles) - len(trucks), multiple_presence=len(trucks) > 1)
                 for i in trucks:
                     row["vehicles"].append(len(vehicles))
                     entry = _vehicle_entry(ev.vehicles[i], weighed.vehicles[i], index, weighed.residual_percent,
@@ -104,7 +114,8 @@ def weigh_record(record: StreamRecord, installation: Installation, model=None,
     """Find and weigh every vehicle of a record held in memory (see the module docstring)."""
     model = _model(installation, model)
     events = find_vehicles(record, installation, model, settings)
-    out = weigh_events(events, installation, model, model_uncertainty, keep_forces=keep_forces, progress=progress)
+    out = weigh_events(events, installation, model, model_uncertainty, keep_forces=keep_forces, progress=progress,
+                       light_gross_n=settings.light_gross_n)
     out.update(record={"start_s": float(record.t0_s), "duration_s": float(record.duration_s),
                        "channels": sorted(record.channels)},
                kinematics=installation.kinematics, model=model_label)
@@ -182,7 +193,8 @@ def _weigh_window(current, start: float, followed: bool, installation, model, se
                   (f"this event lasts {ev.end_s - ev.start_s:.1f} s, longer than half the windows' overlap "
                    f"({overlap_s:g} s): it may have been cut at a window's edge"),))
               for ev in find_vehicles(current, installation, model, settings) if own_lo <= ev.start_s < own_hi]
-    part = weigh_events(events, installation, model, model_uncertainty, keep_forces=keep_forces)
+    part = weigh_events(events, installation, model, model_uncertainty, keep_forces=keep_forces,
+                        light_gross_n=settings.light_gross_n)
     part["t0_s"] = float(current.t0_s)
     return part
 

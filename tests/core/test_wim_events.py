@@ -242,6 +242,22 @@ def test_car_left_unweighed(events, built):
     assert sum(v.kind == "truck" for e in events for v in e.vehicles) == 9
 
 
+def test_a_truck_the_weighing_finds_light_is_counted_as_a_car(events, installation):
+    """The kind is first told from the lateral fit's rough loads (a heavy truck beside a car can
+    lend it weight); a vehicle the weighing then finds lighter than the threshold is a car: counted,
+    not weighed, and its event no longer a multiple presence on its account."""
+    from core.bridge.cache import modal_model
+    from core.wim.pipeline import weigh_events
+
+    alone = _event_of(events, 24.5)  # the car alone, its kind forced to "truck"
+    forced = replace(alone, vehicles=tuple(replace(v, kind="truck") for v in alone.vehicles))
+    out = weigh_events([forced], installation, modal_model(installation.bridge))
+    assert out["vehicles"] == [] and out["cars"] == 1
+    assert out["events"][0]["trucks"] == 0 and not out["events"][0]["multiple_presence"]
+    truck = _event_of(events, 2.5)  # a truck alone stays one
+    assert len(weigh_events([truck], installation, modal_model(installation.bridge))["vehicles"]) == 1
+
+
 def test_an_event_is_identified_on_its_paths(events, built, installation):
     """What a later step does with an event: its vehicles' static weights by Moses' method on the
     corrected window (static gross weights within a few % of the truth on this rough road)."""
