@@ -62,6 +62,9 @@ class IdentificationResult:
         records tries every one the model offers and keeps the one the records support best).
     extra : dict
         Further blocks for the result's identification block (the model used, the kinematics).
+    problem : Problem or None
+        The problem that was solved (``R = H F``, the inertia term removed), for a caller that needs
+        more of it (the weighing's intervals); not part of the result's document.
     """
 
     axles: list[AxleIdentification]
@@ -74,6 +77,7 @@ class IdentificationResult:
     influence: str | None = None
     influence_residuals: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)
+    problem: object = field(default=None, repr=False, compare=False)
 
     @property
     def gross_weight_n(self) -> dict[int, float]:
@@ -183,4 +187,5 @@ def identify(bridge: ModalModel, stations: Sequence[Station], measurements: Meas
     warning = residual_warning(res, settings.inertia)
     return IdentificationResult(axles=axles, method=strategy.name, regularization=solution.regularization,
                                 settings=settings, warnings=warnings + ([warning] if warning else []),
-                                conditioning=conditioning, residual=res, influence=name, influence_residuals=tried)
+                                conditioning=conditioning, residual=res, influence=name, influence_residuals=tried,
+                                problem=problem)

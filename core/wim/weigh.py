@@ -263,8 +263,9 @@ def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle]
         best, best_settings = moses, moses_settings
         extra.append(f"weighed by Moses' method alone (static weights, no time-varying forces): {exc.message}")
     # The intervals of the best method's static weights: its problem (inertia term removed), HAC.
-    problem = build_problem(model, [next(s for s in stations if s.name == n) for n in weigh_stations], meas, paths,
-                            replace(best_settings, influence=best.influence or "auto"), all_stations=stations)
+    problem = best.problem if best.problem is not None else build_problem(
+        model, [next(s for s in stations if s.name == n) for n in weigh_stations], meas, paths,
+        replace(best_settings, influence=best.influence or "auto"), all_stations=stations)
     W, C = static_covariance(problem)
     W_best = np.array([ax.static_weight_n for ax in best.axles], dtype=float)
     C = C + np.diag((model_uncertainty * W_best) ** 2)
