@@ -32,6 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from _doc import write_section  # noqa: E402
 from speed import _env, _timed  # noqa: E402
 
 #: The revision before the ahead-of-time kernels (issue 16 item 5 measures against it).
@@ -190,15 +191,7 @@ def section(res: dict) -> list[str]:
 
 def write_doc(lines: list[str]) -> None:
     """Replace the start-up section of docs/benchmarks.md (or append it)."""
-    text = DOC.read_text(encoding="utf-8") if DOC.exists() else "# Benchmarks\n"
-    block = "\n".join(lines)
-    if BEGIN in text and END in text:
-        head, _, rest = text.partition(BEGIN)
-        _, _, tail = rest.partition(END)
-        text = head + block + tail
-    else:
-        text = text.rstrip("\n") + "\n\n" + block + "\n"
-    DOC.write_text(text, encoding="utf-8")
+    write_section(BEGIN, END, lines, DOC)
 
 
 def main() -> int:

@@ -17,6 +17,7 @@ import argparse
 import json
 import os
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -28,11 +29,30 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from _doc import write_section  # noqa: E402
 from app.schemas.wim import WimCaseSchema  # noqa: E402
 from core import modal_model, presets, simulate_stream, weigh_file, write_stream  # noqa: E402
 
 TARGET_S = 60.0
 OUT = ROOT / "benchmarks" / "wim_speed_results.json"
+BEGIN, END = "<!-- wim_speed: written by benchmarks/wim_speed.py -->", "<!-- /wim_speed -->"
+
+
+def doc_lines(doc: dict, commit: str) -> list[str]:
+    """The section of docs/benchmarks.md: CPU and wall time per hour of record, by kinematics."""
+    rows = [f"| {r['kinematics']} | {r['record_s']:g} s | {r['cpu_s']:.1f} s | **{r['cpu_per_hour_s']:.0f} s** |"
+            f" {r['wall_per_hour_s']:.0f} s | {r['load_average_1min_before']:.1f} | {r['trucks_weighed']} |"
+            f" {'met' if r['cpu_per_hour_s'] <= doc['target_cpu_per_hour_s'] else 'not met'} |" for r in doc["runs"]]
+    return [BEGIN, "## Weighing a traffic record (issue 17)", "",
+            "`axleload wim` on the `wim` preset's traffic (seed 1, two lanes, 300 trucks/h plus cars, 12 channels at"
+            f" 500 Hz) written as HDF5, weighed by `core.weigh_file` (300 s windows, the installation's own bridge as the"
+            f" model) in one process; written by `benchmarks/wim_speed.py` ({doc['date']}, tree `{commit}`). CPU time is"
+            " the figure (the target: an hour in at most 60 s of one core); the wall time includes waiting for a core"
+            " on this shared machine, whose load average is given.", "",
+            "| kinematics | record | CPU | CPU per hour of record | wall per hour | load | trucks weighed | 60 s target |",
+            "|---|---|---|---|---|---|---|---|", *rows, "",
+            f"Peak memory {doc['peak_rss_mb']:.0f} MB ({doc['note']}).", END]
 
 
 def main() -> None:
@@ -72,7 +92,10 @@ def main() -> None:
     doc = {"target_cpu_per_hour_s": TARGET_S, "trucks_true": sum(v.kind == "truck" for v in truth.vehicles),
            "runs": rows, "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
            "note": "peak RSS includes the simulation of the record held in memory before it is written"}
+    doc["date"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     OUT.write_text(json.dumps(doc, indent=1) + "\n")
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    write_section(BEGIN, END, doc_lines(doc, commit or "unknown"))
     print(json.dumps(doc, indent=1))
 
 
