@@ -59,7 +59,11 @@ def test_calibration_from_the_page_shows_its_factors_and_its_model_file_identifi
     dashboard.el("calib-use").click()
     page.wait_for_function("() => document.querySelector('[data-testid=calib-use-status]').textContent.includes('Saved')")
     dashboard.open_json()
-    model = dashboard.case_json()["identification"]["model"]
+    for _ in range(100):  # the editor follows the form: on a loaded machine, a moment later
+        model = dashboard.case_json()["identification"]["model"]
+        if set(model) <= {"file", "use"}:
+            break
+        page.wait_for_timeout(100)
     assert model["file"] == f"calibration-{job[:12]}.json" and set(model) <= {"file", "use"}
     assert dashboard.el("model-file").input_value() == model["file"]
     # The case runs with it: the identification says which model it used.

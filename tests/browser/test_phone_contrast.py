@@ -111,9 +111,10 @@ def test_phone_focus_is_never_under_the_top_bar_and_headings_are_whole(phone_dar
     where = covered(page, "vehicle-0-speed")
     assert where["focused"] and where["visible"] and where["hit"] and where["clear"], where
     board.el("vehicle-0-speed").fill("10")
-    # Table headings: none has text cut off in its cell, none reaches past the screen where nothing scrolls.
+    # Table headings: none has text cut off in its cell, none reaches past the screen where nothing scrolls
+    # (captions for screen readers only, visually hidden on purpose, are not shown to be cut).
     cut = page.evaluate("""() => [...document.querySelectorAll('table thead th, table caption')]
-        .filter(th => th.offsetParent !== null)
+        .filter(th => th.offsetParent !== null && !th.closest('.sr-only'))
         .filter(th => { const s = getComputedStyle(th);
             if (th.scrollWidth > th.clientWidth + 1 && (s.overflow !== 'visible' || s.textOverflow === 'ellipsis')) return true;
             const r = th.getBoundingClientRect();
