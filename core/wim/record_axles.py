@@ -327,7 +327,7 @@ def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: flo
         top = max(gross, default=0.0)
         spans = [_span(fit, tr) for tr in kept]
         layout = [fit.offsets(tr) for tr in kept]
-        lane = [int(np.argmin(np.abs(np.asarray(lanes_y) - tr["y"]))) for tr in kept]
+        lane = [_nearest_lane(lanes_y, tr["y"]) for tr in kept]
 
         def masked(i: int) -> bool:
             for j in range(len(kept)):
@@ -355,6 +355,17 @@ def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: flo
         if not trials:
             return trials
     return trials
+
+
+def _nearest_lane(lanes_y, y: float) -> int:
+    """The lane whose centre is nearest ``y``."""
+    return int(np.argmin(np.abs(np.asarray(lanes_y, dtype=float) - y)))
+
+
+def _entry_times(fit: _RecordsFit, trial: dict, lane: int) -> np.ndarray:
+    """When each of a trial vehicle's axles makes its entry feature at ``lane``'s axle station (s)."""
+    arrival, offsets = fit.offsets(trial)
+    return arrival + (offsets + fit.entry_x(lane, trial["y"], trial["v"])) / trial["v"]
 
 
 def _span(fit: _RecordsFit, trial: dict) -> tuple[float, float]:
@@ -533,9 +544,8 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
     # gauge did not show (a car beside or just behind a truck, where the activity test cannot look)
     for single in sorted((p for p in parts if len(p["peaks"]) == 1), key=lambda p: -float(p["heights"][0])):
         t_entry, lane = float(single["peaks"][0]), single["lane"]
-        if any(abs(lanes_y[lane] - tr["y"]) <= min(abs(y - tr["y"]) for y in lanes_y) and np.any(np.abs(
-                fit.offsets(tr)[0] + (fit.offsets(tr)[1] + fit.entry_x(lane, tr["y"], tr["v"])) / tr["v"] - t_entry)
-                < LONE_ENTRY_S) for tr in trials):
+        if any(_nearest_lane(lanes_y, tr["y"]) == lane and np.any(np.abs(_entry_times(fit, tr, lane) - t_entry)
+                                                                   < LONE_ENTRY_S) for tr in trials):
             continue
         v = float(single["v"])
         light = {"lane": lane, "y": lanes_y[lane], "t": t_entry - fit.entry_x(lane, lanes_y[lane], v) / v,
