@@ -91,6 +91,17 @@ def check_stream(duration_s: float, sample_rate_hz: float, n_channels: int, limi
                          f"most {math.floor(longest):,} s here; simulate a shorter stream or fewer stations")
 
 
+def check_stream_study(duration_s: float, sample_rate_hz: float, limits: Limits, field: str = "duration") -> None:
+    """A stream study's record held to ``max_time_steps`` samples: the study weighs its record twice
+    after simulating it (about a second of one core per truck without detectors)."""
+    samples = math.floor(duration_s * sample_rate_hz + 1e-9)
+    if samples > limits.max_time_steps:
+        raise InputError(field, f"{duration_s:g} s at {sample_rate_hz:g} Hz = {samples:,} samples, over the limit of "
+                         f"{limits.max_time_steps:,} (AXLELOAD_MAX_TIME_STEPS) for a study: at most "
+                         f"{limits.max_time_steps / sample_rate_hz:g} s here; run a longer one with "
+                         "`axleload study stream`")
+
+
 def _n_axles(vehicle) -> int:
     spacings = getattr(vehicle, "axle_spacings", None)
     if spacings is not None:

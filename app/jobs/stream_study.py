@@ -8,10 +8,8 @@ coverage, and truck by truck what was found; ``stream_accuracy.md`` beside it (`
 from __future__ import annotations
 
 import json
-import math
 
 from .. import budget
-from ..errors import InputError
 from ..schemas.stream_study import StreamStudyRequestSchema
 from ..tasks import Throttle, hand_over, materialised, started
 from .base import JobKind, register
@@ -36,14 +34,7 @@ class StreamStudy(JobKind):
         case = case.model_copy(update={"bridge": service.confine_bridge(case.bridge, "case.bridge")})
         budget.check_bridge(case.bridge, service.limits, "case.bridge")
         budget.check_stream(request.duration, case.sample_rate, len(case.stations), service.limits, "duration")
-        # The study weighs its record twice after simulating it (about a second of one core per truck
-        # without detectors): its samples are held to the simulation budget, not only the record's.
-        samples = math.floor(request.duration * case.sample_rate + 1e-9)
-        if samples > service.limits.max_time_steps:
-            raise InputError("duration", f"{request.duration:g} s at {case.sample_rate:g} Hz = {samples:,} samples, over "
-                             f"the limit of {service.limits.max_time_steps:,} (AXLELOAD_MAX_TIME_STEPS) for a study: at "
-                             f"most {service.limits.max_time_steps / case.sample_rate:g} s here; run a longer one with "
-                             "`axleload study stream`")
+        budget.check_stream_study(request.duration, case.sample_rate, service.limits, "duration")
         data = {**request.model_dump(mode="json"), "case": case.model_dump(mode="json")}
         attachments = service.attachments(data["case"])
         job = self.create({"stream_study": data}, data)
