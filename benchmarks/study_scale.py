@@ -106,13 +106,20 @@ def section(res: dict) -> list[str]:
          " in chunks of trucks (`axleload study accuracy --workers N` / `--dask ADDRESS`), medians of"
          f" {res['repeats']} rounds (the three executors in turn), wall times including the workers' start and their"
          f" first modes; {m['cpus']} CPUs shared with other users (load average"
-         f" {m['load_average_before']:.1f} before, {m['load_average_after']:.1f} after), so {res['trucks']} trucks"
-         " rather than the issue's 1000."),
+         f" {m['load_average_before']:.1f} before, {m['load_average_after']:.1f} after)"
+         + ("." if res["trucks"] >= 1000 else f", so {res['trucks']} trucks rather than the issue's 1000.")),
         "",
         ("| Executor | Workers | Wall (s) | of which: workers' start and calibration (s) | trucks (s) | trucks per"
          " truck (s) | workers' CPU (s) |"),
         "|---|---|---|---|---|---|---|",
         *rows,
+        "",
+        "Each round's wall times (s), in the order they ran:",
+        "",
+        "| Round | " + " | ".join(f"{r['executor']}, {r['workers']}" for r in res["runs"]) + " |",
+        "|---|" + "---|" * len(res["runs"]),
+        *[f"| {i + 1} | " + " | ".join(f"{r['each'][i]['wall_s']:.1f}" for r in res["runs"]) + " |"
+          for i in range(res["repeats"])],
         "",
         (f"Efficiency of the split, 2 workers against 1 (wall 1 / (2 × wall 2), medians of one run):"
          f" {res['efficiency_2_workers']:.2f} for the whole run (each round:"
