@@ -21,6 +21,7 @@ AHEAD_OF_TIME = {
     "running_median": f"void({_M}, i8, {_M})",
     "banded_cholesky": f"i8({_M})",
     "banded_cholesky_solve": f"void({_M}, {_M})",
+    "banded_inverse_band": f"void({_M}, {_M})",  # the 95 % bands' posterior variances (uncertainty.py)
     "smoothed_solution_scores": (f"Tuple((i8, f8, f8, f8, i8))({_M}, {_M}, f8, f8, {_V}, b1, {_INDEX}, {_INDEX}, "
                                  f"{_V}, {_V}, {_INDEX}, {_INDEX}, {_V}, {_V})"),
     "tikhonov_filter_sums": tuple(f"void({_V}, {_V}, {_V}, {grid}, {_V}, {_V}, {_V})"
