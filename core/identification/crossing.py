@@ -24,7 +24,8 @@ from .per_step import lcurve_corner, solve_per_step
 from .inputs import Problem
 from .registry import Solution, Strategy, register
 
-__all__ = ["NOISE_FLOOR", "PRIOR_SCALE", "WholeCrossing", "local_noise_std", "noise_std"]
+__all__ = ["NOISE_FLOOR", "PRIOR_SCALE", "CrossingPosterior", "CrossingSolution", "WholeCrossing", "local_noise_std",
+           "noise_std"]
 
 logger = logging.getLogger(__name__)
 
@@ -43,9 +44,30 @@ class WholeCrossing(Strategy):
         # Unknowns in units of the mean static weight keep the weights dimensionless.
         ref = float(np.mean(np.abs(W))) or 1.0
         scaled = replace(problem, R=problem.R / ref)
-        F, alpha = _crossing(scaled, W / ref, settings.regularization)
-        return Solution(forces_n=F * ref, static_weights_n=W,
-                        regularization=self.regularization(alpha, settings.regularization))
+        F, alpha, posterior = _crossing(scaled, W / ref, settings.regularization)
+        return CrossingSolution(forces_n=F * ref, static_weights_n=W,
+                                regularization=self.regularization(alpha, settings.regularization),
+                                posterior=replace(posterior, ref=ref))
+
+
+@dataclass(frozen=True)
+class CrossingPosterior:
+    """What the forces' 95 % bands need of a solve (:mod:`core.identification.uncertainty`): the normal
+    equations, the α and β used, the solution ``f`` (unknowns, in units of ``ref`` N), their numbering."""
+
+    normal: object
+    alpha: float
+    beta: float
+    f: np.ndarray
+    index: np.ndarray
+    ref: float = 1.0
+
+
+@dataclass(frozen=True)
+class CrossingSolution(Solution):
+    """The whole-crossing solution with the state its bands are computed from when asked."""
+
+    posterior: CrossingPosterior | None = None
 
 
 @dataclass(frozen=True)
@@ -322,7 +344,7 @@ def _downhill(score, n: int, start: int) -> int:
 
 
 def _crossing(problem: Problem, weights: np.ndarray, reg):
-    """Whole-crossing solution in units of the reference load; returns (F, α)."""
+    """Whole-crossing solution in units of the reference load; returns (F, α, its CrossingPosterior)."""
     sigma = np.maximum(local_noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0)[None, :])
     # Rows weighted by each channel's noise: the residual of the true loads is then ≈ unit white noise.
     weighted = replace(problem, H=problem.H / sigma[:, :, None], R=problem.R / sigma)
@@ -372,6 +394,6 @@ def _crossing(problem: Problem, weights: np.ndarray, reg):
         f = normal.solve(alpha, beta)
     F = np.full(sys_.index.shape, np.nan)
     F[sys_.index >= 0] = f[sys_.index[sys_.index >= 0]]
-    return F, alpha
+    return F, alpha, CrossingPosterior(normal, float(alpha), float(beta), f, sys_.index)
 
 
