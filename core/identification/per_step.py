@@ -40,6 +40,16 @@ def solve_per_step(problem: Problem, lam: float) -> np.ndarray:
     """The paper's per-step Tikhonov solution, (n_t, n_a) in scaled units (NaN off the deck)."""
     n_t, n_s, n_a = problem.H.shape
     F = np.full((n_t, n_a), np.nan)
+    for steps, cols, Hp, HtH in step_systems(problem, lam):
+        HtR = np.einsum("kst,ks->kt", Hp, problem.R[steps])
+        F[np.ix_(steps, cols)] = _solve_stack(HtH, HtR)
+    return F
+
+
+def step_systems(problem: Problem, lam: float):
+    """The per-step systems, grouped by which axles are on the span: ``(steps, cols, Hp, HtH)`` for each
+    pattern with an axle on, ``Hp`` (k, n_s, m) the steps' influence values of the axles ``cols`` and
+    ``HtH = HpᵀHp + λI`` (the solve's and the bands' common part, :mod:`core.identification.uncertainty`)."""
     patterns, inverse = _on_patterns(problem.on)
     for p, pattern in enumerate(patterns):
         steps = np.flatnonzero(inverse == p)
@@ -47,10 +57,7 @@ def solve_per_step(problem: Problem, lam: float) -> np.ndarray:
         if cols.size == 0:
             continue
         Hp = problem.H[steps][:, :, cols]  # (k, n_s, m)
-        HtH = np.einsum("kst,ksu->ktu", Hp, Hp) + lam * np.eye(cols.size)
-        HtR = np.einsum("kst,ks->kt", Hp, problem.R[steps])
-        F[np.ix_(steps, cols)] = _solve_stack(HtH, HtR)
-    return F
+        yield steps, cols, Hp, np.einsum("kst,ksu->ktu", Hp, Hp) + lam * np.eye(cols.size)
 
 
 def _on_patterns(on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -29,7 +29,7 @@ import numpy as np
 from . import _kernels
 from .crossing import NOISE_FLOOR, local_noise_std
 from .inputs import Problem
-from .per_step import _on_patterns
+from .per_step import step_systems
 
 __all__ = ["Z95", "LazyCovariance", "crossing_covariance", "force_covariance", "groups_of", "per_step_covariance"]
 
@@ -78,14 +78,7 @@ def per_step_covariance(problem: Problem, lam: float, forces_n: np.ndarray) -> n
     level = _load_level(problem, forces_n)
     var = _record_noise(problem.R) ** 2  # (n_t, n_s), scaled units like R
     C = np.full((n_t, n_a, n_a), np.nan)
-    patterns, inverse = _on_patterns(problem.on)
-    for p, pattern in enumerate(patterns):
-        steps = np.flatnonzero(inverse == p)
-        cols = np.flatnonzero(pattern)
-        if cols.size == 0:
-            continue
-        Hp = problem.H[steps][:, :, cols]
-        HtH = np.einsum("kst,ksu->ktu", Hp, Hp) + lam * np.eye(cols.size)
+    for steps, cols, Hp, HtH in step_systems(problem, lam):
         ok = np.abs(np.linalg.det(HtH)) > 1e-300
         M = np.linalg.inv(HtH[ok])
         S = np.einsum("kst,ks,ksu->ktu", Hp[ok], var[steps[ok]], Hp[ok])
