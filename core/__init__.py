@@ -50,7 +50,7 @@ _MODULES: dict[str, tuple[str, ...]] = {
     "core.field.model": ("CalibrationSpec", "IdentificationModel", "KinematicsSpec", "calibrate_case",
                          "lines_from_dict", "lines_to_dict", "simulated_paths"),
     "core.field.detectors": ("DetectorSpec",),
-    "core.cases.case": ("Case", "run_case", "identify_simulated"),
+    "core.cases.case": ("Case", "run_case", "identify_simulated", "check_case_layout"),
     "core.cases.measurements": ("Records", "read_records", "write_records", "records_from_simulation",
                                 "identify_case"),
     "core.wim.installation": ("Installation", "Lane", "default_installation"),

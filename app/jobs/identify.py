@@ -2,7 +2,8 @@
 
 The records (a measurements CSV, checked by the route) are kept in the job's directory, so the job
 can be rerun. The result is a result document like a simulation's, with the reconstruction and
-residual views.
+residual views. Its accelerometers are checked before it is queued, as a simulation's layout is
+(:mod:`app.jobs.layout`).
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ..errors import InputError
 from ..schemas import CaseSchema
 from ..tasks import deliver, materialised, started, views_dir
 from .base import JobKind, register
+from .layout import check_submitted, warned
 
 
 @register
@@ -28,8 +30,10 @@ class Identification(JobKind):
         case = service.confined(case, "case.")
         budget.check_case(case, service.limits, prefix="case.")
         data = case.model_dump(mode="json")
+        warnings = check_submitted(service, case, data, measured=True, prefix="case.")
         attachments = service.attachments(data)
         job = self.create({"case": data}, {"case": data})
+        job = warned(service, job, warnings)
         self.keep_measurements(job.id, csv_text)
         self.launch(job, run_identify_task, data, csv_text, service.out_dir(job.id), service.cache_dir, attachments)
         return job

@@ -1,12 +1,16 @@
 """Simulate (and identify) one case: ``POST /api/jobs``, job kind ``simulate``.
 
-The result is the run's document (``result.json``, ``result.npz``) and its record views.
+The result is the run's document (``result.json``, ``result.npz``) and its record views. The case's
+sensor layout is checked before the job is queued (:mod:`app.jobs.layout`): a layout that cannot
+work is a 422, a warning comes back in the new job's ``message`` (and again in the result's
+``identification.warnings``).
 """
 from __future__ import annotations
 
 from ..schemas import CaseSchema
 from ..tasks import Throttle, bridge_model, deliver, materialised, started, views_dir
 from .base import JobKind, register
+from .layout import check_submitted, warned
 
 
 @register
@@ -18,8 +22,10 @@ class Simulation(JobKind):
         service = self.service
         case = service.check_case(case)
         data = case.model_dump(mode="json")
+        warnings = check_submitted(service, case, data)
         attachments = service.attachments(data)
         job = self.create({"case": data}, data)
+        job = warned(service, job, warnings)
         self.launch(job, run_case_task, data, service.out_dir(job.id), service.cache_dir, "result", attachments,
                     service.limits.as_dict())
         return job

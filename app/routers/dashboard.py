@@ -4,13 +4,16 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, HTTPException, Response
+from fastapi import APIRouter, Body, HTTPException, Request, Response
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 from pydantic import BaseModel, ConfigDict, Field, StrictInt
 
 from ..api_models import CASE_RESULT, CREATED, ERRORS, NOT_FOUND, Job
 from ..dashboard import resolve_case, views_file
 from ..deps import ServiceDep
+from ..errors import InputError, ServiceUnavailable
+from ..jobs.layout import layout_task, needs_modes, verdict
 from . import FieldLocRoute
 from .jobs import _created, case_file
 
@@ -19,13 +22,38 @@ router = APIRouter(prefix="/api", tags=["dashboard"], route_class=FieldLocRoute,
 
 
 @router.post("/cases/resolve", summary="The case the server would run, defaults filled in (or why it would refuse it)",
-             description="Always 200: `{valid: true, case}` or `{valid: false, errors: [{loc, msg, type}]}`, "
+             description="Always 200: `{valid: true, case, warnings}` or `{valid: false, errors: [{loc, msg, type}]}`, "
                          "so a form can ask on every edit. Checks what a submission checks: the schema, the "
                          "files a case names (in the service's modes and models directories, and there), "
-                         "and the size limits. Runs nothing, and does not count as a use of a calibrated "
-                         "model file (retention).")
-def resolve(body: Annotated[dict[str, Any], Body()], service: ServiceDep) -> dict:
-    return resolve_case(body, check=lambda case: service.check_case(case, touch=False), redact=service.redact)
+                         "the size limits, and the sensor layout (accelerometers the inertia term is fitted "
+                         "to, axle detectors: on a worker, with the bridge's modes; a layout that cannot work "
+                         "is an error, one that works poorly a warning naming the modes and where another "
+                         "accelerometer would help). Runs no simulation, and does not count as a use of a "
+                         "calibrated model file (retention).")
+async def resolve(body: Annotated[dict[str, Any], Body()], request: Request, service: ServiceDep) -> dict:
+    checked = {}
+
+    def check(case):
+        checked["case"] = service.check_case(case, touch=False)
+
+    answer = await run_in_threadpool(resolve_case, body, check, service.redact)
+    case = checked.get("case")
+    if not answer["valid"] or case is None:
+        return answer
+    answer["warnings"] = []
+    if needs_modes(case):
+        data = case.model_dump(mode="json")
+        try:
+            layout = await service.compute("layout", data, layout_task, data, False,
+                                           is_disconnected=request.is_disconnected)
+            answer["warnings"] = verdict(layout)
+        except InputError as exc:
+            return {"valid": False, "errors": [{"loc": list(exc.loc), "msg": service.redact(exc.message),
+                                                "type": "value_error"}]}
+        except (ServiceUnavailable, ValueError, OSError) as exc:
+            answer["warnings"] = [f"The sensor layout was not checked before the run ({service.redact(str(exc))}): "
+                                  + "the run checks it first."]
+    return answer
 
 
 def _views(path):

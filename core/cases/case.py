@@ -1,6 +1,7 @@
 """A case: one crossing, as the engine's frozen dataclasses, and the one entry point that runs it."""
 from __future__ import annotations
 
+import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -16,6 +17,8 @@ from ..vehicles.kinematics import axle_paths, crossing_duration_s
 from ..simulation.results import SimulationResult
 from ..simulation.solver import SolverSettings, simulate
 from ..responses.stations import Station, check_layout
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -52,14 +55,15 @@ def run_case(case: Case, progress: Callable[[float], None] | None = None,
              cache_dir: str | Path | None | bool = None) -> SimulationResult:
     """Build (or fetch from the cache) the bridge's modes, simulate, and identify if asked."""
     bridge = modal_model(case.bridge, cache_dir=cache_dir)
-    check_case_layout(bridge, case)
+    for text in check_case_layout(bridge, case):  # (a command line shows them on stderr before the run)
+        log.warning("layout, before the run: %s", text)
     result = simulate(bridge, case.vehicles, case.road, case.stations, case.settings, progress=progress)
     if case.identification is None:
         return result
     return replace(result, identification=identify_simulated(bridge, case, result, cache_dir=cache_dir))
 
 
-def check_case_layout(bridge, case: Case) -> list[str]:
+def check_case_layout(bridge, case: Case, measured: bool = False) -> list[str]:
     """The layout checks of a case with an identification, before anything is simulated.
 
     Returns the warnings (the identification repeats them in its result) and raises

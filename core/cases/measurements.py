@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+import logging
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -20,9 +21,12 @@ import numpy as np
 
 from ..errors import CaseError
 from ..identification import IdentificationSettings, Measurements, identify, measurements_from_simulation
+from ..identification.layout import check_before_run
 from ..vehicles.kinematics import axle_paths, on_span, span_interval_s
 from ..simulation.results import SimulationResult
 from ..responses.stations import check_layout
+
+log = logging.getLogger(__name__)
 
 CHANNELS = {"deflection": "m", "strain": "-", "acceleration": "m/s2"}
 #: Units accepted in a header's brackets, per column kind, with the factor to the SI unit.
@@ -324,6 +328,8 @@ def identify_records(bridge, stations, vehicles, records: Records, settings: Ide
                         "data does not have; use 'sensors' with accelerometer columns, or 'none'")
     check_layout(bridge, vehicles, stations)
     _check_names(stations, settings, bridge)
+    for text in check_before_run(bridge, stations, (), settings):  # the accelerometers, before any work
+        log.warning("layout, before the identification: %s", text)
     measurements = records.measurements(settings)
     if kinematics is not None and kinematics.source == "detectors":
         from ..field.model import detector_paths

@@ -234,9 +234,9 @@ def accelerometer_warning(bridge, accelerometers: Sequence[Station], fit: ModalF
         return None
     if fit.singular_values[0] < FIT_VISIBLE:
         raise CaseError("identification.accelerometers",
-                        f"accelerometers {names} see none of the {fit.n_modes} lowest modes (each mode's amplitude "
-                        f"there is under {FIT_VISIBLE:.0e} of its largest on the deck: on a support line?); put "
-                        "them where the deck moves, or use inertia 'none'")
+                        f"accelerometers {names} see none of the {fit.n_modes} lowest modes (the amplitude of each "
+                        f"mode there is under {FIT_VISIBLE:.0e} of its largest on the deck, the limit: on a support "
+                        "line?); put them where the deck moves, or use inertia 'none'")
     if not fit.regularised:
         return None
     shapes = _deck_shapes(bridge, fit.n_modes) if bridge.width_m > 0.0 else None

@@ -1,0 +1,93 @@
+"""A case's sensor layout checked before its run, on a worker: the web process builds no modes.
+
+core's checks before a run (:func:`core.check_case_layout`: the accelerometers' modal fit, the
+stations against the axles, the detectors every axle passes) need the bridge's modes; a plate's
+are an eigen-solve, work the web process does not do. So the check is one small task on the plot
+worker (the modes from the shared modes cache, or built there and left in it for the job that
+follows), for a submission (:func:`check_submitted`: ``POST /api/jobs`` and ``/api/identify``
+refuse with a 422, or return the warnings with the job) and for the form's "Before you run"
+(``POST /api/cases/resolve``, through the service's cached computations). Only cases whose checks
+need the modes go to a worker (:func:`needs_modes`); the rest the schema has checked already.
+"""
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import replace
+
+from ..errors import InputError
+from ..schemas import CaseSchema
+from ..tasks import bridge_model, materialised
+
+log = logging.getLogger(__name__)
+
+#: What a job's message says before its warnings (``Job.message`` of the 201 answer).
+WARNED = "accepted, with a warning on its sensor layout (checked before the run): "
+
+
+def needs_modes(case: CaseSchema, measured: bool = False) -> bool:
+    """Whether the case's layout checks need the bridge's modes: accelerometers the inertia term is
+    fitted to, or (simulated runs) axle detectors, checked against the run's time axis."""
+    ident = case.identification
+    if ident is None:
+        return False
+    if ident.inertia == "sensors" and ident.accelerometers:
+        return True
+    kinematics = getattr(ident, "kinematics", None)
+    return not measured and kinematics is not None and getattr(kinematics, "source", "exact") == "detectors"
+
+
+def layout_task(case_data: dict, measured: bool, cache_dir: str | bool, attachments: dict[str, bytes] | None = None,
+                progress=None) -> bytes:
+    """The layout checks of a case, as JSON: ``{"warnings": [...]}`` or ``{"refused": {field, message}}``."""
+    from core import CaseError, check_case_layout
+
+    with materialised(case_data, attachments) as data:
+        case = CaseSchema.model_validate(data).to_core()
+        bridge = bridge_model(case.bridge, cache_dir)
+    try:
+        answer = {"warnings": check_case_layout(bridge, case, measured=measured)}
+    except CaseError as exc:
+        answer = {"refused": {"field": exc.field, "message": exc.message}}
+    return json.dumps(answer).encode()
+
+
+def verdict(data: bytes, prefix: str = "") -> list[str]:
+    """The warnings of :func:`layout_task`'s answer; a refusal raised as :class:`InputError` at ``prefix + field``."""
+    answer = json.loads(data)
+    refused = answer.get("refused")
+    if refused:
+        raise InputError(prefix + refused["field"], refused["message"])
+    return list(answer.get("warnings") or [])
+
+
+def check_submitted(service, case: CaseSchema, case_data: dict, measured: bool = False,
+                    prefix: str = "") -> list[str] | None:
+    """A submission's layout checks on the plot worker, waited for (at most ``modal_timeout_s``).
+
+    Returns the warnings ([] when the case needs no modes to check); raises :class:`InputError` for a
+    layout that cannot work. None when the check could not be made here (the worker took too long,
+    died, or could not build the modes): the job then checks its layout as its first stage, and
+    fails there, before simulating, if it must.
+    """
+    if not needs_modes(case, measured):
+        return []
+    future = service.plot_runner.submit(layout_task, case_data, measured, service.cache_dir,
+                                        service.attachments(case_data))
+    try:
+        data = future.result(timeout=service.settings.modal_timeout_s)
+    except Exception as exc:  # noqa: BLE001 - a timeout, a lost worker, modes that would not build
+        service.plot_runner.cancel(future)
+        log.info("layout of a submitted case not checked before queueing (%s: %s)", type(exc).__name__, exc)
+        return None
+    return verdict(data, prefix)
+
+
+def warned(service, job, warnings: list[str] | None):
+    """A new job with the layout's warnings as its message (after :data:`WARNED`), before it is launched;
+    ``job`` itself when there are none."""
+    if not warnings:
+        return job
+    message = WARNED + " ".join(warnings)
+    service.store.update(job.id, only_if_status=("accepted",), message=message)
+    return replace(job, message=message)
