@@ -10,10 +10,21 @@ from .jobs import registered
 from .store import JobRecord
 
 
+class DiskUse(BaseModel):
+    """The data directory's disk: its use against its budget (AXLELOAD_MAX_DATA_BYTES) and the free space."""
+
+    data_bytes: int = Field(description="Bytes of files under the data directory (walked every few seconds)")
+    held_bytes: int = Field(description="Bytes the queued and running jobs are estimated to write")
+    budget_bytes: int | None = Field(description="AXLELOAD_MAX_DATA_BYTES; null: no budget")
+    budget_used: float | None = Field(description="(data + held) / budget; null without a budget")
+    free_bytes: int = Field(description="Free bytes of the data directory's file system")
+
+
 class Health(BaseModel):
     status: Literal["ok"] = "ok"
     version: str
     executor: str
+    disk: DiskUse | None = None
 
 
 class Problem(BaseModel):

@@ -14,6 +14,8 @@ with an :class:`InputError` that names the field and the limit (a 422 over the A
   most ``max_result_values`` (JSON: about 20 bytes a value);
 - **eigen-solve**: a plate's FE degrees of freedom × modes asked, at most ``max_plate_dof_modes``;
 - **plot grids** (``/api/bridges``): grid points × modes, at most ``max_grid_values``;
+- **output on disk**: an estimate of the bytes a job writes (:func:`case_output_bytes`), held against
+  the data directory's budget (:mod:`app.disk`) until the job ends;
 - **a simulated stream's record** (``POST /api/streams``): samples × channels (duration × sample
   rate × stations, held in memory by the worker), at most ``max_result_values``.
 
@@ -32,6 +34,9 @@ from .errors import InputError
 
 #: Most axles one vehicle may have.
 MAX_AXLES = 30
+#: Bytes a job writes per result value, at most (measured: about 35 on the paper's baseline with its
+#: identification: JSON, NPZ and the record views), and the fixed part of every job's files.
+OUTPUT_BYTES_PER_VALUE, OUTPUT_BASE_BYTES = 64, 256_000
 #: Bytes per unit of solver work (mode shape and its slope at each contact, step and half step).
 SOLVER_BYTES_PER_UNIT = 32
 
@@ -155,12 +160,31 @@ def check_case(case, limits: Limits, length_m: float | None = None, n_modes: int
                 f"{limits.max_solver_work * SOLVER_BYTES_PER_UNIT / 1e9:.1f} GB); use a larger time step, fewer "
                 "modes or fewer vehicles")
     n_axles = sum(_n_axles(v) for v in case.vehicles)
-    values = n_steps * (1 + 3 * len(case.stations) + 3 * n_axles)
+    values = _result_values(case, n_steps)
     if values > limits.max_result_values:
         raise InputError(f"{prefix}stations",
                          f"{len(case.stations)} stations and {n_axles} axles over {n_steps:,} steps make "
                          f"{values:,} result values, over the limit of {limits.max_result_values:,} "
                          "(AXLELOAD_MAX_RESULT_VALUES); use fewer stations or a larger time step")
+
+
+def _result_values(case, n_steps: int) -> int:
+    """Values a run writes per its result: time, 3 per station and 3 per axle at every step."""
+    return n_steps * (1 + 3 * len(case.stations) + 3 * sum(_n_axles(v) for v in case.vehicles))
+
+
+def case_output_bytes(case, limits: Limits) -> int:
+    """An upper estimate of the bytes a one-case job writes (``result.json``, ``result.npz``, the record
+    views): :data:`OUTPUT_BYTES_PER_VALUE` per result value plus :data:`OUTPUT_BASE_BYTES`. A bridge whose
+    length is known only from its modes file is estimated at the result limit (``max_result_values``),
+    which its worker enforces once the file is read."""
+    length_m = getattr(case.bridge, "length", None)
+    n_steps = None if length_m is None else time_steps(case, length_m)
+    if n_steps is None or not math.isfinite(n_steps):
+        values = limits.max_result_values
+    else:
+        values = min(_result_values(case, int(n_steps)), limits.max_result_values)
+    return OUTPUT_BASE_BYTES + OUTPUT_BYTES_PER_VALUE * values
 
 
 def _count(n: float) -> str:

@@ -64,6 +64,15 @@ class QueueFull(RuntimeError):
     """Too many jobs wait to run (``AXLELOAD_MAX_QUEUED_JOBS``): a 429 with ``Retry-After``, submit later."""
 
 
+class DataBudgetFull(RuntimeError):
+    """A job's estimated output does not fit in the data directory's disk budget (``AXLELOAD_MAX_DATA_BYTES``)
+    or its free space, even after the oldest finished jobs were deleted: a 507 saying so, with the figures."""
+
+
+class TooManyQueued(QueueFull):
+    """One client has ``AXLELOAD_MAX_QUEUED_PER_CLIENT`` jobs waiting to run: a 429 with ``Retry-After``."""
+
+
 class ServiceUnavailable(RuntimeError):
     """The work could not be done now (a worker died, or it took too long): a 503, try again."""
 

@@ -19,7 +19,7 @@ from sqlalchemy.exc import OperationalError
 from core import __version__
 from core import CaseError
 
-from .errors import DISK_FULL, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy
+from .errors import DISK_FULL, DataBudgetFull, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy
 from .http_cache import CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .security import Guard
@@ -151,6 +151,10 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
                                 headers={"Retry-After": "10"})
         log.error("storage error", exc_info=exc)
         return JSONResponse(status_code=500, content={"detail": "Internal Server Error"})
+
+    @app.exception_handler(DataBudgetFull)
+    async def _budget_full(_request: Request, exc: DataBudgetFull):
+        return JSONResponse(status_code=507, content={"detail": str(exc)})
 
     @app.exception_handler(QueueFull)
     async def _queue_full(_request: Request, exc: QueueFull):

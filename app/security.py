@@ -27,6 +27,8 @@ import json
 import re
 from urllib.parse import urlsplit
 
+from .quotas import CLIENT, client_of
+
 PUBLIC_API = ("/api/health", "/api/presets")
 UNSAFE_METHODS = {"POST", "PUT", "PATCH", "DELETE"}
 FORM_ALLOWANCE = 1_000_000  # multipart: the case text and the part headers besides the file (bytes)
@@ -219,6 +221,7 @@ class Guard:
                                                   *[(k, v) for k, v in SECURITY_HEADERS if k not in names]]}
             await send(message)
 
+        CLIENT.set(client_of(scope))  # (per-client limits: the request's context, the route's thread included)
         try:
             await self.app(scope, limited_receive, guarded_send)
         except _TooLarge:

@@ -26,7 +26,9 @@ from pathlib import Path
 
 from . import budget, jobs
 from .budget import Limits
+from .disk import DiskBudget
 from .errors import FilesMissing, InputError, QueueFull, Redactor, ServiceUnavailable, error_text
+from .quotas import CLIENT, ClientQueues
 from .runner import JobCancelled, Runner, WorkerDied, make_runner
 from .schemas import CaseSchema
 from .settings import Settings
@@ -81,6 +83,8 @@ class JobService:
         self.store = store or JobStore(settings.resolved_database_url)
         self.kinds: dict[str, jobs.JobKind] = {name: kind(self) for name, kind in jobs.registered().items()}
         self.closing = False
+        self.disk = DiskBudget(self)
+        self.client_queues = ClientQueues(self.store, settings.max_queued_per_client)
         others = self._fail_orphans()
         # Temporary files of writes that never ended (a killed worker, a shutdown mid-write): all of them
         # when no other live service shares the data, else those older than any write takes.
@@ -264,11 +268,23 @@ class JobService:
         return case
 
     def check_queue(self) -> None:
-        """Refuse a new job while ``max_queued_jobs`` wait for a worker (:class:`QueueFull`, a 429)."""
+        """Refuse a new job while ``max_queued_jobs`` wait for a worker, or the request's client has
+        ``max_queued_per_client`` waiting (:class:`QueueFull`, a 429)."""
+        self.client_queues.check(CLIENT.get())
         waiting = self.store.count("accepted")
         if waiting >= self.settings.max_queued_jobs:
             raise QueueFull(f"{waiting} jobs are waiting to run, the limit (AXLELOAD_MAX_QUEUED_JOBS) is "
                             f"{self.settings.max_queued_jobs}; submit again later")
+
+    def admit(self, kind: str, params_text: str, output_bytes: int) -> JobRecord:
+        """Store a new job of ``kind`` once the queue (:meth:`check_queue`) and the disk budget
+        (:class:`~app.disk.DiskBudget`, its output estimated at ``output_bytes``) have room for it."""
+        self.check_queue()
+        self.disk.admit(output_bytes)
+        job = self.store.create(kind, params_text)
+        self.disk.hold(job.id, output_bytes)
+        self.client_queues.add(CLIENT.get(), job.id)
+        return job
 
     def kind(self, name: str) -> jobs.JobKind:
         """The kind of job called ``name`` (as stored with each job); KeyError if there is none."""
@@ -341,6 +357,7 @@ class JobService:
 
     def _on_done(self, job_id: str, kind: str, future) -> None:
         self.untrack(job_id)
+        self.disk.release(job_id)
         value, exc = self.outcome(future)
         if exc is None:
             try:
@@ -451,6 +468,7 @@ class JobService:
         job = self._require(job_id)
         # The files first: on a full disk their space is what lets the store's own write succeed.
         shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
+        self.disk.release(job_id)
         self.store.delete(job_id)
         return "deleted", job
 

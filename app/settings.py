@@ -53,6 +53,14 @@ class Settings(BaseSettings):
     max_modes_file_bytes: int = Field(200_000_000, ge=1000, description="Largest modes file shipped to a Dask worker")
     max_queued_jobs: int = Field(1000, ge=1, description="Most jobs waiting for a worker (status accepted) at once; a "
                                                        "submission beyond is a 429 with Retry-After")
+    max_queued_per_client: int = Field(
+        200, ge=1, description="Most jobs one client (its address) may have waiting for a worker at once; a "
+                               "submission beyond is a 429 with Retry-After naming this limit")
+    max_data_bytes: int | None = Field(
+        None, ge=1_000_000, description="Disk budget of the data directory (bytes: job files, uploads, modes cache, "
+                                        "job store). Each submission's output is estimated from its request; when "
+                                        "it does not fit, the oldest finished jobs are deleted, and if that is not "
+                                        "enough it is refused (507). Unset: only the file system's free space")
     page_size_limit: int = Field(200, ge=1, le=10_000, description="Largest page of GET /api/jobs")
     modal_timeout_s: float = Field(120.0, gt=0, description="Longest /api/bridges computation (s; 503 beyond)")
     retention_days: float | None = Field(

@@ -292,6 +292,21 @@ class JobStore:
         with self.engine.connect() as conn:
             return list(conn.execute(sa.select(jobs.c.id).where(jobs.c.finished_at < moment)).scalars())
 
+    def oldest_finished(self, limit: int) -> list[str]:
+        """Ids of up to ``limit`` finished jobs, the oldest to finish first (the disk budget's eviction)."""
+        with self.engine.connect() as conn:
+            return list(conn.execute(sa.select(jobs.c.id).where(jobs.c.status.in_(FINISHED)).order_by(
+                jobs.c.finished_at, jobs.c.id).limit(limit)).scalars())
+
+    def unfinished_among(self, ids: list[str], statuses: tuple[str, ...] = ("accepted", "running")) -> set[str]:
+        """Which of ``ids`` are jobs with one of ``statuses`` (default: not finished)."""
+        found: set[str] = set()
+        with self.engine.connect() as conn:
+            for start in range(0, len(ids), 500):
+                found.update(conn.execute(sa.select(jobs.c.id).where(jobs.c.id.in_(ids[start:start + 500])).where(
+                    jobs.c.status.in_(statuses))).scalars())
+        return found
+
     def existing(self, ids: list[str]) -> set[str]:
         """Which of ``ids`` are jobs."""
         found: set[str] = set()

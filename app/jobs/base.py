@@ -18,7 +18,7 @@ from __future__ import annotations
 import abc
 from typing import TYPE_CHECKING, ClassVar
 
-from .. import tasks
+from .. import budget, tasks
 from ..errors import FilesMissing
 
 if TYPE_CHECKING:
@@ -29,6 +29,8 @@ __all__ = ["JobKind", "register", "registered"]
 
 #: Name of the file a job measured records came with (kept in its directory, so it can be rerun).
 MEASUREMENTS_FILE = "measurements.csv"
+#: What a job of a kind without an estimate of its own is taken to write (bytes; the disk budget).
+DEFAULT_OUTPUT_BYTES = 16_000_000
 
 
 class JobKind(abc.ABC):
@@ -73,16 +75,30 @@ class JobKind(abc.ABC):
             tasks.store_files(value["files"], self.service.job_dir(job_id))
         return value["summary"]
 
+    def output_bytes(self, params: dict) -> int:
+        """An upper estimate of the bytes the job of ``params`` writes, held against the data directory's
+        disk budget (:mod:`app.disk`) until it ends: from its case when it has one
+        (:func:`app.budget.case_output_bytes`), else :data:`DEFAULT_OUTPUT_BYTES`."""
+        if isinstance(params.get("case"), dict):
+            from ..schemas import CaseSchema
+
+            try:
+                case = CaseSchema.model_validate(params["case"])
+            except ValueError:
+                return DEFAULT_OUTPUT_BYTES
+            return budget.case_output_bytes(case, self.service.limits)
+        return DEFAULT_OUTPUT_BYTES
+
     def interrupted(self, job_id: str) -> None:
         """A job of this kind was found unfinished at start-up (its service died); it is failed now."""
 
     # -- for the kinds ---------------------------------------------------------------------------
-    def create(self, params: dict, what: dict) -> JobRecord:
+    def create(self, params: dict, what: dict, output_bytes: int | None = None) -> JobRecord:
         """A new job of this kind with ``params`` (refused over the size limit, naming the largest
-        part of ``what``)."""
+        part of ``what``; refused when the queue or the disk budget has no room for it, its output
+        estimated at ``output_bytes``, default :meth:`output_bytes`)."""
         text = self.service.params_text(params, what)
-        self.service.check_queue()
-        return self.service.store.create(self.name, text)
+        return self.service.admit(self.name, text, self.output_bytes(params) if output_bytes is None else output_bytes)
 
     def launch(self, job: JobRecord, fn, *args) -> None:
         """Run ``fn(*args)`` on the runner as the work of ``job``; its end finishes the job."""

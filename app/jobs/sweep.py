@@ -22,7 +22,7 @@ from pydantic import ValidationError
 from core import presets
 from core import write_json_atomic
 
-from .. import tasks
+from .. import budget, tasks
 from ..errors import InputError, ServiceUnavailable, error_text
 from ..runner import JobCancelled, WorkerDied
 from ..schemas import CaseSchema, SweepSchema, clean_loc
@@ -35,6 +35,8 @@ log = logging.getLogger(__name__)
 #: The cases a sweep ran (in its job directory): what a case's result is recomputed from.
 SWEEP_CASES_SCHEMA = "axleload.sweep-cases/1"
 SWEEP_CASES_FILE = "cases.json"
+#: Bytes of a sweep's table row, at most (its values, its summary, its link; the disk budget's estimate).
+ROW_BYTES = 2_000
 #: Deepest JSON value accepted in a sweep grid (a grid value replaces one case-file field).
 MAX_GRID_DEPTH = 8
 
@@ -93,7 +95,7 @@ class Sweep(JobKind):
         service.runner.prestart(tasks.preload)  # the workers start (and import) while the grid is expanded
         cases = self.expand(sweep)
         data = sweep.model_dump(mode="json")
-        job = self.create({"sweep": data, "n_cases": len(cases)}, data)
+        job = self.create({"sweep": data, "n_cases": len(cases)}, data, self.sweep_output_bytes(sweep, cases))
         thread = threading.Thread(target=self._run, args=(job.id, sweep, cases), daemon=True,
                                   name=f"sweep-{job.id[:8]}")
         thread.start()
@@ -101,6 +103,16 @@ class Sweep(JobKind):
 
     def rerun(self, job):
         return self.submit(SweepSchema.model_validate(job.params["sweep"]))
+
+    def sweep_output_bytes(self, sweep: SweepSchema, cases: list[dict]) -> int:
+        """The bytes a sweep writes, at most: its table's rows, its ``cases.json`` and, when it keeps its
+        cases' results (``case_results = "stored"``), each case's estimate. (A result recomputed on
+        demand is written when it is fetched, and counted by the disk budget from then on.)"""
+        total = sum(ROW_BYTES + len(json.dumps(c["case"], separators=(",", ":"))) for c in cases)
+        if sweep.case_results == "stored":
+            total += sum(budget.case_output_bytes(CaseSchema.model_validate(c["case"]), self.service.limits)
+                         for c in cases)
+        return total
 
     def submitted(self, params: dict) -> dict:
         return params["sweep"]

@@ -1,7 +1,7 @@
 """Health and presets."""
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Request
 
 from core import __version__, presets
 
@@ -12,8 +12,10 @@ router = APIRouter(prefix="/api", tags=["system"])
 
 
 @router.get("/health", response_model=Health)
-def health(settings: SettingsDep) -> Health:
-    return Health(version=__version__, executor=settings.executor)
+def health(settings: SettingsDep, request: Request) -> Health:
+    service = getattr(request.app.state, "service", None)
+    disk = service.disk.status() if service is not None else None  # (the data directory's use and free space)
+    return Health(version=__version__, executor=settings.executor, disk=disk)
 
 
 @router.get("/presets", response_model=list[PresetInfo])

@@ -9,7 +9,12 @@ from core import __version__, presets
 
 def test_health(api):
     with api() as client:
-        assert client.get("/api/health").json() == {"status": "ok", "version": __version__, "executor": "inline"}
+        health = client.get("/api/health").json()
+        disk = health.pop("disk")
+        assert health == {"status": "ok", "version": __version__, "executor": "inline"}
+        # The data directory's use and its file system's free space (no budget set).
+        assert disk["budget_bytes"] is None and disk["budget_used"] is None and disk["held_bytes"] == 0
+        assert disk["data_bytes"] > 0 and disk["free_bytes"] > 0
 
 
 def test_presets(api):

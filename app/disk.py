@@ -1,0 +1,163 @@
+"""The data directory's disk budget: what it holds, what queued jobs will write, and eviction.
+
+``AXLELOAD_MAX_DATA_BYTES`` bounds the bytes under the data directory (job files, uploads, the
+modes cache, the job store). Every submission states an estimate of what its job will write
+(:meth:`app.jobs.base.JobKind.output_bytes`, from its request: result values × bytes per value, see
+:func:`app.budget.case_output_bytes`); the estimate is held for the job until it has finished.
+When the directory's use plus the estimates held plus the new one would exceed the budget (or the
+file system's free space), the oldest finished jobs are deleted (files and records, oldest
+``finished_at`` first) until it fits; when even that is not enough, the submission is refused
+with :class:`DataBudgetFull` (a 507 naming the budget and the figures). A job whose estimate alone
+is over the budget is refused at once.
+
+The directory's use is measured by walking it (sizes of regular files, links not followed) at
+most every :data:`SCAN_S` seconds; between walks the estimates of newly accepted jobs are added.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import threading
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .errors import DataBudgetFull
+
+if TYPE_CHECKING:
+    from .service import JobService
+
+log = logging.getLogger(__name__)
+
+#: Longest time (s) a measured use of the data directory is trusted before it is walked again.
+SCAN_S = 5.0
+#: Free space kept on the file system beyond every estimate (bytes): the job store's own writes.
+FREE_MARGIN_BYTES = 8_000_000
+#: Most finished jobs deleted to make room for one submission.
+MAX_EVICTIONS = 500
+
+
+def tree_bytes(root: Path) -> int:
+    """Bytes of the regular files under ``root`` (links not followed; files gone meanwhile skipped)."""
+    total, stack = 0, [str(root)]
+    while stack:
+        top = stack.pop()
+        try:
+            with os.scandir(top) as entries:
+                for entry in entries:
+                    try:
+                        if entry.is_dir(follow_symlinks=False):
+                            stack.append(entry.path)
+                        elif entry.is_file(follow_symlinks=False):
+                            total += entry.stat(follow_symlinks=False).st_size
+                    except OSError:
+                        continue
+        except OSError:
+            continue
+    return total
+
+
+def _size(n: float) -> str:
+    return f"{n / 1e6:,.1f} MB" if abs(n) < 1e10 else f"{n / 1e9:,.2f} GB"
+
+
+class DiskBudget:
+    """The data directory's use against ``max_data_bytes`` (None: only the file system's free space)."""
+
+    def __init__(self, service: JobService):
+        self.service = service
+        self.root = Path(service.settings.data_dir)
+        self.max_bytes = service.settings.max_data_bytes
+        self._lock = threading.Lock()
+        self._held: dict[str, int] = {}  # job id -> estimate, while the job has not finished
+        self._scanned, self._scanned_at = 0, -float("inf")
+
+    # -- measuring ------------------------------------------------------------------------------
+    def _rescan(self) -> None:
+        self._scanned, self._scanned_at = tree_bytes(self.root), time.monotonic()
+        if self._held:  # the estimates of jobs that have finished (or gone) are no longer held
+            unfinished = self.service.store.unfinished_among(list(self._held))
+            self._held = {k: v for k, v in self._held.items() if k in unfinished}
+
+    def _current(self, fresh: bool = False) -> tuple[int, int]:
+        if fresh or time.monotonic() - self._scanned_at > SCAN_S:
+            self._rescan()
+        return self._scanned, sum(self._held.values())
+
+    def free_bytes(self) -> int:
+        return shutil.disk_usage(self.root).free
+
+    def status(self) -> dict:
+        """The data directory's use, the estimates held for unfinished jobs, the budget and the free space."""
+        with self._lock:
+            used, held = self._current()
+        out = {"data_bytes": used, "held_bytes": held, "budget_bytes": self.max_bytes,
+               "free_bytes": self.free_bytes()}
+        out["budget_used"] = None if self.max_bytes is None else round((used + held) / self.max_bytes, 4)
+        return out
+
+    # -- admitting a job ------------------------------------------------------------------------
+    def _shortfall(self, estimate: int) -> tuple[int, str | None]:
+        used, held = self._current()
+        short, why = 0, None
+        if self.max_bytes is not None and used + held + estimate > self.max_bytes:
+            short = used + held + estimate - self.max_bytes
+            why = (f"the data directory holds {_size(used)} and its queued and running jobs are estimated to write "
+                   f"{_size(held)} more; this job's output, estimated at {_size(estimate)}, does not fit in the "
+                   f"budget of {_size(self.max_bytes)} (AXLELOAD_MAX_DATA_BYTES)")
+        free = self.free_bytes() - held - FREE_MARGIN_BYTES
+        if estimate > free and estimate - free > short:
+            short = estimate - free
+            why = (f"the data directory's file system has {_size(self.free_bytes())} free, and queued and running "
+                   f"jobs are estimated to write {_size(held)}; this job's output, estimated at {_size(estimate)}, "
+                   "does not fit")
+        return short, why
+
+    def admit(self, estimate: int) -> None:
+        """Make room for a job whose output is estimated at ``estimate`` bytes, evicting the oldest finished
+        jobs if need be; :class:`DataBudgetFull` if it cannot be made. Call :meth:`hold` once it is stored."""
+        if self.max_bytes is not None and estimate > self.max_bytes:
+            raise DataBudgetFull(f"this job's output is estimated at {_size(estimate)}, over the whole budget of the "
+                                 f"data directory ({_size(self.max_bytes)}, AXLELOAD_MAX_DATA_BYTES); ask for a "
+                                 "smaller one (fewer stations, a larger time step, fewer cases)")
+        with self._lock:
+            short, why = self._shortfall(estimate)
+            if short > 0 and time.monotonic() - self._scanned_at > 0.5:
+                self._rescan()  # a refusal or an eviction is decided on fresh figures
+                short, why = self._shortfall(estimate)
+            if short <= 0:
+                return
+            evicted = self._evict(short)
+            short, why = self._shortfall(estimate) if evicted else (short, why)
+            if short > 0:
+                raise DataBudgetFull(f"{why}, even after deleting {evicted} finished job(s); delete jobs "
+                                     "(DELETE /api/jobs/{id}) or wait for queued ones to finish")
+
+    def hold(self, job_id: str, estimate: int) -> None:
+        """Hold ``estimate`` bytes for a stored job until it has finished."""
+        with self._lock:
+            self._held[job_id] = int(estimate)
+
+    def release(self, job_id: str) -> None:
+        """A job has ended (or is deleted): its estimate is no longer held (its files are counted instead)."""
+        with self._lock:
+            if self._held.pop(job_id, None) is not None:
+                self._scanned_at = -float("inf")
+
+    def _evict(self, need: int) -> int:
+        """Delete the oldest finished jobs (files first, then records) until ``need`` bytes are freed."""
+        service, freed, evicted = self.service, 0, 0
+        for job_id in service.store.oldest_finished(MAX_EVICTIONS):
+            if freed >= need:
+                break
+            directory = service.job_dir(job_id)
+            size = tree_bytes(directory) if directory.is_dir() else 0
+            shutil.rmtree(directory, ignore_errors=True)
+            service.store.delete(job_id)
+            freed += size
+            evicted += 1
+        if evicted:
+            log.warning("disk budget: deleted the %d oldest finished job(s), %s, to make room", evicted, _size(freed))
+            self._rescan()
+        return evicted

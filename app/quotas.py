@@ -1,0 +1,62 @@
+"""Who submitted a request, and how many of one client's jobs may wait for a worker.
+
+The client of a request is its peer address (``scope["client"]``), as the front door
+(:class:`app.security.Guard`) records it in :data:`CLIENT` for the request's context; behind a proxy
+every request has the proxy's address, so the limit is then the proxy's. Jobs submitted outside a
+request (the CLI, a requeue at start-up) have no client and only the queue's cap applies.
+
+:class:`ClientQueues` keeps, per client, the ids of the jobs it submitted that may still be waiting
+(``accepted``); a submission beyond ``max_queued_per_client`` is a :class:`~app.errors.TooManyQueued`
+(a 429 with ``Retry-After`` naming ``AXLELOAD_MAX_QUEUED_PER_CLIENT``). The ids are kept in this
+process: services sharing a job store each count the submissions they received.
+"""
+from __future__ import annotations
+
+import threading
+from contextvars import ContextVar
+from typing import TYPE_CHECKING
+
+from .errors import TooManyQueued
+
+if TYPE_CHECKING:
+    from .store import JobStore
+
+#: The client of the request being served (its address), or None outside a request.
+CLIENT: ContextVar[str | None] = ContextVar("axleload_client", default=None)
+
+
+def client_of(scope) -> str | None:
+    """A request's client: its peer address (None when the server does not say)."""
+    peer = scope.get("client")
+    return str(peer[0]) if peer else None
+
+
+class ClientQueues:
+    """Per-client count of jobs waiting to run, against ``limit``."""
+
+    def __init__(self, store: JobStore, limit: int):
+        self.store, self.limit = store, limit
+        self._jobs: dict[str, list[str]] = {}
+        self._lock = threading.Lock()
+
+    def check(self, client: str | None) -> None:
+        """Refuse (:class:`TooManyQueued`) a new job of ``client`` when it has ``limit`` jobs waiting."""
+        if client is None:
+            return
+        with self._lock:
+            ids = self._jobs.get(client, [])
+            if len(ids) >= self.limit:  # only then ask the store which of them still wait
+                waiting = self.store.unfinished_among(ids, ("accepted",))
+                ids = [i for i in ids if i in waiting]
+                if ids:
+                    self._jobs[client] = ids
+                else:
+                    self._jobs.pop(client, None)
+            if len(ids) >= self.limit:
+                raise TooManyQueued(f"this client ({client}) has {len(ids)} jobs waiting to run, the limit per client "
+                                    f"(AXLELOAD_MAX_QUEUED_PER_CLIENT) is {self.limit}; submit again later")
+
+    def add(self, client: str | None, job_id: str) -> None:
+        if client is not None:
+            with self._lock:
+                self._jobs.setdefault(client, []).append(job_id)
