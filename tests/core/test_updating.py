@@ -66,3 +66,31 @@ def test_support_update_refusals():
     with pytest.raises(CaseError) as err:
         flexural_rigidity(object())
     assert err.value.field == "identification.model.calibration.update" and "plate or a beam" in str(err.value)
+
+
+@pytest.fixture(scope="module")
+def with_zone():
+    """The field setting's truth itself (partly fixed edges and the softened zone), one noise-free run."""
+    s = field_setting()
+    truth = modal_model(s.bridge)
+    runs = calibration_runs(truth, (calibration_truck(),), RoughnessSpec(phi0_m3=s.roughness_m3, seed=5),
+                            s.stations, s.solver, s.settings, s.kinematics, 1.0)
+    return s, s.bridge, truth, runs
+
+
+def test_a_stiffness_segment_takes_up_the_softened_zone(with_zone, partly_fixed):
+    s, truth_spec, truth, runs = with_zone
+    supports_only = update_support(s.model.bridge, s.stations, s.settings, runs, segments=False)
+    up = update_support(s.model.bridge, s.stations, s.settings, runs)
+    assert supports_only.segment is None
+    # a softer segment over the zone (7-9 m), not the zone itself: the candidates are fixed thirds, quarters, sixths
+    assert up.segment is not None and up.segment.start_m <= 7.0 and up.segment.end_m >= 8.0 and up.segment.factor < 0.9
+    assert up.residual_percent < 0.9 * supports_only.residual_percent
+    assert up.to_dict()["segment"]["factor"] == up.segment.factor
+    errors, calib = _line_errors(s, truth_spec, truth, runs, up.spec)
+    errors_supports, _ = _line_errors(s, truth_spec, truth, runs, supports_only.spec)
+    print("lines, supports only:", np.round(100 * errors_supports, 2), "with the segment:", np.round(100 * errors, 2))
+    assert errors.max() < 0.02 < errors_supports.max()
+    # on the truth without a zone the search keeps no segment
+    s0, _, _, runs0 = partly_fixed
+    assert update_support(s0.model.bridge, s0.stations, s0.settings, runs0).segment is None
