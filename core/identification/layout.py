@@ -245,10 +245,6 @@ def accelerometer_warning(bridge, accelerometers: Sequence[Station], fit: ModalF
     told = (f"cannot tell {' from '.join([', '.join(labels[:-1]), labels[-1]])} apart" if len(labels) > 1
             else f"do not see {labels[0]}")
     number = "infinite" if not np.isfinite(fit.condition) else f"{fit.condition:.2g}"
-    text = (f"Accelerometers {names} {told}: the mode shapes at the accelerometers, which the "
-            f"inertia term's modal fit inverts, have a condition number of {number} (> {FIT_CONDITION_LIMIT:.0e}; "
-            f"rank {fit.kept} of {fit.n_modes}), so the fit drops the combination of those modes it cannot see "
-            "(truncated SVD) and the inertia term misses that part of the bridge's motion.")
     where = suggest_accelerometer(bridge, accelerometers)
 
     def at(x, y):
@@ -261,9 +257,13 @@ def accelerometer_warning(bridge, accelerometers: Sequence[Station], fit: ModalF
     if "move" in where:
         name, x, y, c = where["move"]
         hints.append(f"{name} moved to {at(x, y)} (condition number then {c:.2g})")
-    if hints:
-        text += " Separating them takes " + ", or ".join(hints) + "."
-    return text
+    # The remedy second, before the explanation: a form or a terminal shows a text's start first.
+    remedy = "separating them takes" if len(labels) > 1 else "seeing it takes"
+    text = f"Accelerometers {names} {told}" + (f"; {remedy} {', or '.join(hints)}." if hints else ".")
+    return text + (f" The mode shapes at the accelerometers, which the inertia term's modal fit inverts, have a "
+                   f"condition number of {number} (> {FIT_CONDITION_LIMIT:.0e}; rank {fit.kept} of {fit.n_modes}), "
+                   "so the fit drops the combination of those modes it cannot see (truncated SVD) and the inertia "
+                   "term misses that part of the bridge's motion.")
 
 
 def check_stations_for_axles(settings, vehicles: Sequence, length_m: float, alone: bool = False) -> None:

@@ -13,7 +13,7 @@
 // only labels and units are written in these modules.
 import {DeckPlan} from "./deck.js";
 import {BRIDGE_ACTIONS, deckExtent, renderBridge} from "./case-form/bridge.js";
-import {clearErrors, showErrors, showMessage} from "./case-form/errors.js";
+import {clearErrors, showErrors, showMessage, showWarnings} from "./case-form/errors.js";
 import {FIELD_ACTIONS, readValue} from "./case-form/fields.js";
 import {IDENT_FIELD_ACTIONS, updateModelFile} from "./case-form/ident-field.js";
 import {IDENTIFICATION_ACTIONS, renderIdentification} from "./case-form/identification.js";
@@ -43,7 +43,7 @@ export class CaseForm {
   /**
    * @param {HTMLElement} root where the form's fieldsets are drawn
    * @param {{editor: HTMLTextAreaElement, jsonError: HTMLElement, errors: HTMLElement, checks: HTMLElement,
-   *          onChange: Function, resolve: Function}} opts `resolve(case)` → the API's {valid, case | errors}
+   *          onChange: Function, resolve: Function}} opts `resolve(case)` → the API's {valid, case, warnings | errors}
    */
   constructor(root, {editor, jsonError, errors, checks, onChange, resolve}) {
     this.root = root;
@@ -193,7 +193,7 @@ export class CaseForm {
       if (answer.valid) {
         this.resolved = {source, case: answer.case};
         if (document.activeElement !== this.editor && !this.jsonError) this.writeJson();
-        this.showErrors([], null, this.checksBox);
+        showWarnings(this, answer.warnings || [], this.checksBox);  // e.g. a sensor layout that works poorly
       } else {
         this.resolved = null;
         this.showErrors(answer.errors || [], null, this.checksBox, "Before you run: the server would refuse this case:");

@@ -3,7 +3,8 @@
 // names, and, for a refused run, written under that field too (marked aria-invalid). An error's `loc`
 // is turned back into a dotted case path (dropping "body" and pydantic's union tags) and matched to
 // the innermost element whose data-field-path is a prefix of it. Each function takes the CaseForm as
-// `form`; the form's showErrors, showMessage and clearErrors call these.
+// `form`; the form's showErrors, showMessage and clearErrors call these. The check's warnings (a case the
+// server would run, with a sensor layout that works poorly) go to the same checks box (showWarnings).
 import {h, joinPath, splitPath} from "../util.js";
 
 /** Show `fieldErrors` in `box`: the form's errors box (then also under the fields) or its checks box. */
@@ -26,6 +27,21 @@ export function showErrors(form, fieldErrors, fallbackText, box, title) {
     return;
   }
   box.replaceChildren(h("p", {class: "errors-title"}, title), h("ul", {}, items));
+  box.hidden = false;
+}
+
+/**
+ * The server's warnings on a case it would run (the sensor layout checked before the run: modes the
+ * accelerometers cannot tell apart, and where to put or move one), in the checks box; hidden when none.
+ */
+export function showWarnings(form, warnings, box) {
+  if (!warnings.length) {
+    box.hidden = true;
+    return;
+  }
+  const items = warnings.map((text) => h("li", {testid: "check-warning"}, text));
+  box.replaceChildren(h("p", {class: "errors-title"}, "Before you run: the server would run this case, but warns:"),
+    h("ul", {}, items));
   box.hidden = false;
 }
 
