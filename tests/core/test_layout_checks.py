@@ -99,6 +99,18 @@ def test_regularised_fit_keeps_the_one_line_error_bounded(monkeypatch):
     assert _error_percent(case)[0] > 1e6
 
 
+@pytest.mark.parametrize("method,stations", [("paper", ("S5",)), ("paper", ("S1", "S2", "S4", "S5")),
+                                             ("crossing", ("S1", "S2", "S4", "S5"))])
+def test_regularised_one_line_fit_stays_under_100_percent_with_noise(method, stations):
+    """The one-line layout under each per-instant method and noise up to 10 %: every error under 100 %
+    (measured 7.8-11.7 %, 1.2e12 % before the regularisation)."""
+    for level, seed in ((0.0, None), (0.05, 2), (0.1, 3)):
+        c = _with_accelerometers(ONE_LINE, method=method, stations=stations)
+        c["identification"]["noise"] = {"level": level, "seed": seed}
+        data = run_case(_core(c)).to_dict()
+        assert all(a["error_percent"] < 100.0 for a in data["axles"]), (level, data["axles"][0]["error_percent"])
+
+
 def test_diagonal_layout_gives_bounded_static_weights_near_inertia_none():
     gross = {}
     for inertia in ("sensors", "none"):
