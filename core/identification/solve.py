@@ -16,7 +16,7 @@ from .layout import accelerometer_warning
 from .problem import build_problem, check_determined, check_settings, resolved_influence
 from .registry import Regularization, get_strategy
 from .residual import Residual, residual_of, residual_warning
-from .uncertainty import LazyCovariance, band_std, groups_of
+from .uncertainty import LazyCovariance, band_std, bias_scale, groups_of
 
 __all__ = ["AUTO_MARGIN", "AxleIdentification", "IdentificationResult", "identify"]
 
@@ -82,16 +82,17 @@ class IdentificationResult:
     #: The identified forces' covariance, computed when first asked (:mod:`core.identification.uncertainty`).
     covariance: object = field(default=None, repr=False, compare=False)
 
-    def force_bands(self, model_uncertainty: float = 0.0):
+    def force_bands(self, model_uncertainty: float = 0.0, bias: bool = True):
         """Standard deviations (N) of each axle's identified force, (n_t, n_a), and of each group's total
         (``[(axles, (n_t,)), ...]``, groups of more than one axle), with the relative model uncertainty
-        added; None when the method identifies no time-varying force (:mod:`core.identification.uncertainty`)."""
+        and (``bias``) the method's regularisation-bias term added; None when the method identifies no
+        time-varying force (:mod:`core.identification.uncertainty`)."""
         C = None if self.covariance is None else self.covariance()
         if C is None:
             return None
         groups = groups_of(self.problem)
         F = np.stack([ax.identified_force_n for ax in self.axles], axis=1)
-        axle, totals = band_std(C, F, groups, model_uncertainty)
+        axle, totals = band_std(C, F, groups, model_uncertainty, bias_scale(self.method) if bias else (0.0, 0.0))
         return axle, list(zip(groups, totals))
 
     @property

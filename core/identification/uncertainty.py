@@ -17,10 +17,13 @@ What a band is made of (docs/method.md, "Bands on the identified forces"):
   plus the square of the estimate's shrinkage towards zero, ``λ M F̄`` at each axle's load level ``F̄``.
 * **constant loads** (``"moses"``) identify no time-varying force: no band.
 
-To that the result adds a stated relative **model uncertainty** ``u`` (the calibration's residual, or
-a study's setting): ``(u · F)²`` in each variance. A regularised estimate is biased towards its prior
-(smooth loads, the static weight); the posterior band covers that bias only as far as the truth looks
-like a draw from the prior, which is what the coverage test checks (tests/core/test_force_bands.py).
+To that the result adds a stated relative **model uncertainty** ``u`` (the calibration's fit residual):
+``(u · F)²`` in each variance. A regularised estimate is biased towards its prior (smooth loads, the
+static weight); the posterior band covers that bias only as far as the truth looks like a draw from the
+prior. On trucks it is not (their axle hop and body bounce are cut by the smoothing), so the
+whole-crossing bands add a bias term of the size of the dynamics identified, ``(κ · d)²``
+(:data:`CROSSING_BIAS_SCALE`, tuned on population seed 7). tests/core/test_force_bands.py checks the
+posterior's coverage on a constructed case whose truth is smooth and noise known.
 """
 from __future__ import annotations
 
@@ -31,7 +34,8 @@ from .crossing import NOISE_FLOOR, local_noise_std
 from .inputs import Problem
 from .per_step import step_systems
 
-__all__ = ["Z95", "LazyCovariance", "crossing_covariance", "force_covariance", "groups_of", "per_step_covariance"]
+__all__ = ["CROSSING_BIAS_SCALE", "Z95", "LazyCovariance", "band_std", "bias_scale", "crossing_covariance",
+           "force_covariance", "groups_of", "per_step_covariance"]
 
 #: The two-sided 95 % quantile of the standard normal distribution.
 Z95 = 1.959963984540054
@@ -139,15 +143,41 @@ def force_covariance(method: str, problem: Problem, solution) -> np.ndarray | No
     return None
 
 
-def band_std(covariance: np.ndarray, forces_n: np.ndarray, groups, model_uncertainty: float = 0.0):
+#: The whole-crossing bands' regularisation-bias term: ``(κ · d)²`` is added to each variance, ``d`` the
+#: standard deviation over the span of the identified force itself (an axle's; a group's total), ``κ``
+#: these (axle, group total). The posterior alone covered 58 % of the axles' samples and 45 % of the
+#: group totals' (realistic setting, population seed 7, 20 trucks; 45 / 40 % in the field setting with
+#: the supports updated): the smoothness prior cuts the loads' dynamics above its bandwidth, and those
+#: errors are of the size of the dynamics identified (their RMS 0.7–1.0 × d on seed 7's trucks). Chosen
+#: on the same two runs (with the calibration residual as model uncertainty) for 95 %: axles 0.75
+#: (95.4 / 94.8 % of samples), group totals 0.30 (95.4 / 95.1 %); not tuned on any reported seed.
+CROSSING_BIAS_SCALE = (0.75, 0.30)
+
+
+def bias_scale(method: str) -> tuple[float, float]:
+    """The regularisation-bias term's scales (axle, group total) of a method's bands (0 where none)."""
+    return CROSSING_BIAS_SCALE if method == "crossing" else (0.0, 0.0)
+
+
+def _spread(F: np.ndarray) -> float:
+    """Standard deviation of a force over the steps it is identified (0 when none)."""
+    v = F[np.isfinite(F)]
+    return float(np.std(v)) if v.size else 0.0
+
+
+def band_std(covariance: np.ndarray, forces_n: np.ndarray, groups, model_uncertainty: float = 0.0,
+             bias: tuple[float, float] = (0.0, 0.0)):
     """Standard deviations (N) of each axle's force and of each group's total force, with the relative
-    model uncertainty ``u`` added as ``(u · F)²``: ``(axle (n_t, n_a), group list of (n_t,))``; NaN
+    model uncertainty ``u`` added as ``(u · F)²`` and the bias term ``(κ · d)²`` (``bias`` the κ of axles
+    and of group totals, :data:`CROSSING_BIAS_SCALE`): ``(axle (n_t, n_a), group list of (n_t,))``; NaN
     where a force is not identified (a group's where any of its axles is off the span)."""
     u2 = float(model_uncertainty) ** 2
     F = np.asarray(forces_n, dtype=float)
-    var = np.diagonal(covariance, axis1=1, axis2=2) + u2 * F**2
+    spread = np.array([_spread(F[:, a]) for a in range(F.shape[1])])
+    var = np.diagonal(covariance, axis1=1, axis2=2) + u2 * F**2 + (bias[0] * spread[None, :]) ** 2
     totals = []
     for g in groups:
         total = np.sum(F[:, g], axis=1)
-        totals.append(np.sqrt(np.clip(covariance[:, g][:, :, g].sum(axis=(1, 2)) + u2 * total**2, 0.0, None)))
+        extra = u2 * total**2 + (bias[1] * _spread(total)) ** 2
+        totals.append(np.sqrt(np.clip(covariance[:, g][:, :, g].sum(axis=(1, 2)) + extra, 0.0, None)))
     return np.sqrt(np.clip(var, 0.0, None)), totals

@@ -16,8 +16,9 @@ import numpy as np
 
 from ..fileio import atomic_write
 
-
 RESULT_SCHEMA = "axleload.result/1"
+#: The two-sided 95 % quantile of the standard normal distribution (the bands' half-width in σ).
+Z95 = 1.959963984540054
 #: The identification scores of an axle a summary keeps (:meth:`SimulationResult.summary`).
 SUMMARY_SCORES = ("error_percent", "error_percent_trimmed", "static_weight", "static_weight_error_percent")
 
@@ -179,6 +180,7 @@ def identification_summary(ident, true_axles, length_m: float, axle_entries: lis
     for entry, ax, score in zip(axle_entries, ident.axles, axle_scores(ident, true_axles, length_m)):
         entry["identified_force"] = _listed(ax.identified_force_n)
         entry.update(score)
+    bands = force_bands(ident, true_axles, length_m, axle_entries)
     vehicles = []
     for v, gross in sorted(ident.gross_weight_n.items()):
         row = {"vehicle": v, "gross_weight": gross}
@@ -200,8 +202,71 @@ def identification_summary(ident, true_axles, length_m: float, axle_entries: lis
         "residual": None if ident.residual is None else ident.residual.to_dict(),
         "model": {"label": MODEL_NOT_GIVEN, "simulating_model": True},
         "kinematics": {"source": "exact", "label": KINEMATICS_EXACT},
+        **bands,
         **dict(ident.extra),
     }
+
+
+#: What a result says its 95 % bands are (docs/method.md, "Bands on the identified forces").
+BAND_METHOD = {"crossing": "posterior band of the Bayesian reading of the whole-crossing Tikhonov solution: "
+                           "(AᵀA + αDᵀD + βI)⁻¹ s², s² the residual per degree of freedom of the noise-weighted "
+                           "records",
+               "paper": "covariance of each step's Tikhonov estimate under the records' noise, plus its "
+                        "shrinkage towards zero at the axle's load level"}
+
+
+def model_uncertainty_of(ident) -> tuple[float, str]:
+    """The relative model uncertainty a result's bands add, and where it comes from: the calibration's
+    fit residual when the identification model was calibrated, else none stated."""
+    calib = (ident.extra.get("model") or {}).get("calibration") or {}
+    resid = calib.get("residual_percent")
+    if resid is not None and np.isfinite(resid):
+        return float(resid) / 100.0, "the calibration's fit residual"
+    return 0.0, "none stated (no calibration)"
+
+
+def _skill_fields(identified, true, static_load, mask) -> dict:
+    """``error_identified_percent``, ``error_constant_percent`` (eq. 28 both) and ``dynamic_skill``."""
+    from .metrics import constant_error_percent, dynamic_skill, error_percent
+
+    return {"error_identified_percent": _finite(error_percent(identified, true, mask)),
+            "error_constant_percent": _finite(constant_error_percent(static_load, true, mask)),
+            "dynamic_skill": _finite(dynamic_skill(identified, true, static_load, mask))}
+
+
+def force_bands(ident, true_axles, length_m: float, axle_entries: list[dict]) -> dict:
+    """Add each axle's 95 % band (``band``: ``low``, ``high``, N, null off the span) and, against
+    ``true_axles``, its dynamic skill to the axle entries; return the identification block's ``bands``
+    (what they are) and ``groups`` (each group's total force, its band and skill)."""
+    from .metrics import on_span
+
+    got = ident.force_bands(model_uncertainty_of(ident)[0]) if hasattr(ident, "force_bands") else None
+    F = [np.asarray(ax.identified_force_n, dtype=float) for ax in ident.axles]
+    on = None if true_axles is None else [on_span(np.asarray(t.position_x_m, dtype=float), length_m)
+                                          for t in true_axles]
+    for i, entry in enumerate(axle_entries):
+        if got is not None:
+            entry["band"] = {"low": _listed(F[i] - Z95 * got[0][:, i]), "high": _listed(F[i] + Z95 * got[0][:, i])}
+        if on is not None:
+            t = true_axles[i]
+            entry.update(_skill_fields(F[i], t.true_force_n, t.static_load_n, on[i]))
+    u, source = model_uncertainty_of(ident)
+    out = {"bands": None if got is None else {"level": 0.95, "method": BAND_METHOD.get(ident.method, ident.method),
+                                              "model_uncertainty": u, "model_uncertainty_source": source}}
+    groups = []
+    for g, std in ([] if got is None else got[1]):
+        total = np.sum([F[a] for a in g], axis=0)
+        row = {"vehicle": ident.axles[g[0]].vehicle, "axles": [ident.axles[a].axle for a in g],
+               "identified_force": _listed(total), "band": {"low": _listed(total - Z95 * std),
+                                                            "high": _listed(total + Z95 * std)}}
+        if on is not None:
+            true_total = np.sum([np.asarray(true_axles[a].true_force_n, dtype=float) for a in g], axis=0)
+            row["true_force"] = true_total.tolist()
+            row.update(_skill_fields(total, true_total, sum(true_axles[a].static_load_n for a in g),
+                                     np.logical_and.reduce([on[a] for a in g])))
+        groups.append(row)
+    out["groups"] = groups
+    return out
 
 
 def axle_scores(ident, true_axles, length_m: float) -> list[dict]:
@@ -248,22 +313,29 @@ def _conditioning(cond) -> dict | None:
 
 
 #: Unit of each exported series, by the last part of its name.
-EXPORT_UNITS = {"position_x": "m", "true_force": "N", "identified_force": "N", "deflection": "m", "strain": "-",
-         "acceleration": "m/s2"}
+EXPORT_UNITS = {"position_x": "m", "true_force": "N", "identified_force": "N", "band_low": "N", "band_high": "N",
+                "deflection": "m", "strain": "-", "acceleration": "m/s2"}
 
 
 def result_arrays(result: dict) -> dict[str, np.ndarray]:
     """Every time series of a result (schema ``axleload.result/1``) as named arrays.
 
-    Names: ``time``, ``v{vehicle}.a{axle}.{position_x|true_force|identified_force}``,
+    Names: ``time``, ``v{vehicle}.a{axle}.{position_x|true_force|identified_force|band_low|band_high}``,
+    the groups' totals ``v{vehicle}.g{first}-{last}.{identified_force|true_force|band_low|band_high}``,
     ``{station}.{deflection|strain|acceleration}``; missing values (off the bridge) are NaN.
     """
+    def series(values):
+        return np.array([np.nan if v is None else v for v in values], dtype=float)
+
     out = {"time": np.asarray(result["time"], dtype=float)}
-    for ax in result.get("axles", []):
-        prefix = f"v{ax['vehicle']}.a{ax['axle']}"
+    groups = [(f"v{g['vehicle']}.g{g['axles'][0]}-{g['axles'][-1]}", g)
+              for g in (result.get("identification") or {}).get("groups", [])]
+    for prefix, ax in [(f"v{ax['vehicle']}.a{ax['axle']}", ax) for ax in result.get("axles", [])] + groups:
         for key in ("position_x", "true_force", "identified_force"):
             if ax.get(key) is not None:
-                out[f"{prefix}.{key}"] = np.array([np.nan if v is None else v for v in ax[key]], dtype=float)
+                out[f"{prefix}.{key}"] = series(ax[key])
+        if ax.get("band") is not None:
+            out[f"{prefix}.band_low"], out[f"{prefix}.band_high"] = series(ax["band"]["low"]), series(ax["band"]["high"])
     for name, st in result.get("stations", {}).items():
         for key in ("deflection", "strain", "acceleration"):
             if st.get(key) is not None:

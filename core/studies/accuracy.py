@@ -39,7 +39,7 @@ from ..vehicles.roughness import RoughnessSpec
 from ..vehicles.traffic import LANES_Y_M, draw_trucks
 from . import field_setting as fs
 from .field_setting import AbsoluteNoise
-from .intervals import coverage_summary, static_intervals, truck_coverage
+from .intervals import band_samples, band_uncertainty, coverage_summary, static_intervals, truck_coverage
 from .skill import skill_summary, truck_skill
 from .study_report import study_csv, study_markdown  # noqa: F401 - the study's public names
 
@@ -296,7 +296,9 @@ def study_rows(setting: StudySetting, prepared: StudyPreparation, n_trucks: int,
                "residual_percent": best.residual.relative_percent, "warnings": list(best.warnings),
                "lateral": {"true_m": float(truck.lateral_position_m), "used_m": y_used,
                            "error_m": y_used - float(truck.lateral_position_m)},
-               "intervals_n": intervals, "coverage": truck_coverage(truck, intervals)}
+               "intervals_n": intervals,
+               "coverage": truck_coverage(truck, intervals, band_samples(
+                   res, best, L, band_uncertainty(prepared.calibration, setting.model_uncertainty)))}
         if estimates is not None:
             row["speed_error_percent"] = 100.0 * (estimates[0].speed_m_s - veh.speed_at(estimates[0].t_ref_s)) \
                 / veh.speed_at(estimates[0].t_ref_s)

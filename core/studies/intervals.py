@@ -6,7 +6,9 @@ constant axle loads fitted to the records net of the inertia term, with the resi
 over time taken into account (the HAC sandwich of Newey & West, pre-whitened), so that the noise
 level and the misfit the records show set the width. An optional relative model uncertainty ``u``
 adds ``(u · W)²`` to each axle's variance. Groups and the gross weight sum the axles' covariance.
-A 95 % interval is ``W ± 1.96 σ``.
+A 95 % interval is ``W ± 1.96 σ``. The time-varying forces' 95 % bands are the identification's own
+(:mod:`core.identification.uncertainty`), with the same ``u``; their coverage is the share of samples
+of the true forces inside them.
 
 The **coverage** is the share of trucks (gross weight), groups and axles whose true static load lies
 inside its interval; a well-calibrated interval covers about 95 %, within the binomial spread of the
@@ -47,23 +49,66 @@ def static_intervals(model, stations, meas, paths, settings, best, static_n: np.
             "axle_std_n": np.sqrt(np.clip(np.diag(C), 0.0, None)).tolist()}
 
 
-def truck_coverage(truck, intervals: dict) -> dict:
-    """Whether each interval holds the truck's true static load (gross, per group, per axle)."""
+def band_samples(res, ident, length_m: float, model_uncertainty: float = 0.0) -> dict | None:
+    """How many samples of a truck's true time-varying forces lie inside their 95 % bands
+    (:meth:`core.identification.IdentificationResult.force_bands`): ``inside`` and ``n`` over every
+    axle's steps on the span (``0 < x < L``), ``group_inside`` and ``group_n`` over each group total's
+    steps with all its axles on; None when the method gives no band."""
+    got = ident.force_bands(model_uncertainty)
+    if got is None:
+        return None
+    std, groups = got
+
+    def count(F, truth, sd, on):
+        ok = on & np.isfinite(F) & np.isfinite(sd)
+        return int(np.count_nonzero(np.abs(F[ok] - truth[ok]) <= Z95 * sd[ok])), int(np.count_nonzero(ok))
+
+    def on(a):
+        x = np.asarray(res.axles[a].position_x_m, dtype=float)
+        return (x > 0.0) & (x < length_m)
+
+    F = [np.asarray(ax.identified_force_n, dtype=float) for ax in ident.axles]
+    axle = [count(F[a], np.asarray(ax.true_force_n, dtype=float), std[:, a], on(a)) for a, ax in enumerate(res.axles)]
+    group = [count(np.sum([F[a] for a in g], axis=0), np.sum([res.axles[a].true_force_n for a in g], axis=0), sd,
+                   np.logical_and.reduce([on(a) for a in g])) for g, sd in groups]
+    return {"inside": sum(c[0] for c in axle), "n": sum(c[1] for c in axle),
+            "group_inside": sum(c[0] for c in group), "group_n": sum(c[1] for c in group),
+            "model_uncertainty": float(model_uncertainty)}
+
+
+def band_uncertainty(calibration, model_uncertainty: float = 0.0) -> float:
+    """The relative model uncertainty of a study's bands: the calibration's fit residual (as a single
+    result's bands, :func:`core.simulation.results.model_uncertainty_of`) and the setting's ``u``, in
+    quadrature."""
+    resid = 0.0 if calibration is None else float(calibration.residual_percent) / 100.0
+    return math.hypot(resid if math.isfinite(resid) else 0.0, float(model_uncertainty))
+
+
+def truck_coverage(truck, intervals: dict, samples: dict | None = None) -> dict:
+    """Whether each interval holds the truck's true static load (gross, per group, per axle), and the
+    count of force samples inside their bands (:func:`band_samples`), when given."""
     loads = np.asarray(truck.axle_loads_n, dtype=float)
 
     def inside(iv, value):
         return bool(iv[0] <= value <= iv[1])
 
-    return {"gross": inside(intervals["gross"], loads.sum()),
-            "group": [inside(iv, loads[list(g)].sum())
-                      for iv, g in zip(intervals["group"], [g for g in truck.groups if len(g) > 1])],
-            "axle": [inside(iv, loads[a]) for a, iv in enumerate(intervals["axle"])]}
+    out = {"gross": inside(intervals["gross"], loads.sum()),
+           "group": [inside(iv, loads[list(g)].sum())
+                     for iv, g in zip(intervals["group"], [g for g in truck.groups if len(g) > 1])],
+           "axle": [inside(iv, loads[a]) for a, iv in enumerate(intervals["axle"])]}
+    if samples is not None:
+        out["samples"] = samples
+    return out
 
 
 def coverage_summary(rows: list[dict], model_uncertainty: float = 0.0) -> dict:
     """The study's ``coverage`` block: shares 0..1 of ``gross_weight`` (trucks), ``group`` and ``axle``, their
-    counts, and the binomial half-width of a 95 % coverage at each count. ``samples`` (the time-varying
-    forces' bands) is None: no band is computed yet."""
+    counts, and the binomial half-width of a 95 % coverage at each count; ``samples`` and ``group_samples``:
+    the share of the time-varying forces' samples (every axle's; every group total's) inside their 95 %
+    bands, over ``n.samples`` (``n.group_samples``) samples of the trucks whose method gives bands (None
+    when none does). Samples of one crossing are correlated in time: the binomial half-width of a
+    share of samples is not given (it would be far too narrow); the trucks' spread of it is
+    (``samples_by_truck``)."""
     def share(values):
         v = np.asarray(values, dtype=bool)
         return (float(v.mean()) if v.size else None), int(v.size)
@@ -71,13 +116,28 @@ def coverage_summary(rows: list[dict], model_uncertainty: float = 0.0) -> dict:
     gross, n_g = share([r["coverage"]["gross"] for r in rows if "coverage" in r])
     group, n_gr = share([c for r in rows if "coverage" in r for c in r["coverage"]["group"]])
     axle, n_a = share([c for r in rows if "coverage" in r for c in r["coverage"]["axle"]])
+    counted = [r["coverage"]["samples"] for r in rows if (r.get("coverage") or {}).get("samples") is not None]
+
+    def pooled(inside, n):
+        total = sum(c[n] for c in counted)
+        return (sum(c[inside] for c in counted) / total if total else None), total
+
+    samples, n_s = pooled("inside", "n")
+    group_samples, n_gs = pooled("group_inside", "group_n")
+    per_truck = np.array([c["inside"] / c["n"] for c in counted if c["n"]], dtype=float)
 
     def spread(n):
         return None if not n else float(Z95 * math.sqrt(0.95 * 0.05 / n))
 
-    return {"gross_weight": gross, "group": group, "axle": axle, "samples": None,
-            "n": {"gross_weight": n_g, "group": n_gr, "axle": n_a},
+    return {"gross_weight": gross, "group": group, "axle": axle, "samples": samples, "group_samples": group_samples,
+            "n": {"gross_weight": n_g, "group": n_gr, "axle": n_a, "samples": n_s, "group_samples": n_gs},
             "binomial_half_width": {"gross_weight": spread(n_g), "group": spread(n_gr), "axle": spread(n_a)},
+            "samples_by_truck": None if not per_truck.size else
+            {"min": float(per_truck.min()), "median": float(np.median(per_truck)), "max": float(per_truck.max()),
+             "n": int(per_truck.size)},
             "level": 0.95, "model_uncertainty": model_uncertainty,
             "method": "best method's static weights; least-squares covariance of constant loads with the "
-                      "residual's autocorrelation (HAC), as the stream weighing's"}
+                      "residual's autocorrelation (HAC), as the stream weighing's",
+            "samples_model_uncertainty": counted[0].get("model_uncertainty") if counted else None,
+            "samples_method": "the best method's 95 % bands on the time-varying forces (core.identification."
+                              "uncertainty), model uncertainty the calibration's residual"}

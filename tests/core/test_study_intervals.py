@@ -45,5 +45,19 @@ def test_coverage_counts_trucks_groups_and_axles():
     rows = [{"coverage": cov}, {"coverage": truck_coverage(truck, outside)}]
     summary = coverage_summary(rows)
     assert summary["gross_weight"] == 0.5 and summary["group"] == 0.5 and summary["axle"] == 2 / 6
-    assert summary["n"] == {"gross_weight": 2, "group": 2, "axle": 6} and summary["samples"] is None
+    assert summary["n"] == {"gross_weight": 2, "group": 2, "axle": 6, "samples": 0, "group_samples": 0}
+    assert summary["samples"] is None and summary["samples_by_truck"] is None  # no truck's method gave bands
     assert summary["binomial_half_width"]["axle"] == Z95 * np.sqrt(0.95 * 0.05 / 6)
+
+
+def test_coverage_pools_the_samples_of_the_trucks_bands():
+    truck = SimpleNamespace(axle_loads_n=(50e3,), groups=((0,),))
+    iv = {"axle": [[49e3, 51e3]], "group": [], "gross": [49e3, 51e3]}
+    counts = [{"inside": 90, "n": 100, "group_inside": 0, "group_n": 0, "model_uncertainty": 0.02},
+              {"inside": 290, "n": 300, "group_inside": 45, "group_n": 50, "model_uncertainty": 0.02}]
+    rows = [{"coverage": truck_coverage(truck, iv, c)} for c in counts] + [{"coverage": truck_coverage(truck, iv)}]
+    summary = coverage_summary(rows)
+    assert summary["samples"] == 380 / 400 and summary["n"]["samples"] == 400
+    assert summary["group_samples"] == 0.9 and summary["n"]["group_samples"] == 50
+    assert summary["samples_by_truck"] == {"min": 0.9, "median": (0.9 + 290 / 300) / 2, "max": 290 / 300, "n": 2}
+    assert summary["samples_model_uncertainty"] == 0.02
