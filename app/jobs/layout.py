@@ -21,6 +21,9 @@ from ..tasks import bridge_model, materialised
 
 log = logging.getLogger(__name__)
 
+#: Longest wait (s) of a submission for its layout check (at most ``modal_timeout_s``): the plot worker may be
+#: busy (on Dask it is the jobs' own cluster); past it the job is queued unchecked and checks as it starts.
+SUBMIT_WAIT_S = 20.0
 #: What a job's message says before its warnings (``Job.message`` of the 201 answer).
 WARNED = "accepted, with a warning on its sensor layout (checked before the run): "
 
@@ -63,7 +66,7 @@ def verdict(data: bytes, prefix: str = "") -> list[str]:
 
 def check_submitted(service, case: CaseSchema, case_data: dict, measured: bool = False,
                     prefix: str = "") -> list[str] | None:
-    """A submission's layout checks on the plot worker, waited for (at most ``modal_timeout_s``).
+    """A submission's layout checks on the plot worker, waited for (at most :data:`SUBMIT_WAIT_S`).
 
     Returns the warnings ([] when the case needs no modes to check); raises :class:`InputError` for a
     layout that cannot work. None when the check could not be made here (the worker took too long,
@@ -75,7 +78,7 @@ def check_submitted(service, case: CaseSchema, case_data: dict, measured: bool =
     future = service.plot_runner.submit(layout_task, case_data, measured, service.cache_dir,
                                         service.attachments(case_data))
     try:
-        data = future.result(timeout=service.settings.modal_timeout_s)
+        data = future.result(timeout=min(SUBMIT_WAIT_S, service.settings.modal_timeout_s))
     except Exception as exc:  # noqa: BLE001 - a timeout, a lost worker, modes that would not build
         service.plot_runner.cancel(future)
         log.info("layout of a submitted case not checked before queueing (%s: %s)", type(exc).__name__, exc)

@@ -78,6 +78,30 @@ def test_accelerometers_seeing_no_mode_refused_at_submission(api, small_case):
         assert client.get("/api/jobs").json()["total"] == 0
 
 
+def test_a_layout_not_checked_in_time_is_refused_by_the_job_before_it_simulates(api, small_case, wait_job,
+                                                                                monkeypatch):
+    """The plot worker too slow to answer: the job is queued, and its first stage refuses the layout."""
+    import time
+
+    from app.jobs import layout
+
+    real = layout.layout_task
+
+    def slow(*args, **kwargs):
+        time.sleep(1.0)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(layout, "SUBMIT_WAIT_S", 0.05)
+    monkeypatch.setattr(layout, "layout_task", slow)
+    with api() as client:
+        resp = client.post("/api/jobs", json=_accelerometers(small_case(), ON_SUPPORT))
+        assert resp.status_code == 201 and resp.json()["message"] == "accepted", resp.text
+        done = wait_job(client, resp.json()["id"])
+    assert done["status"] == "failed"
+    assert "identification.accelerometers" in done["error"] and "see none" in done["error"]
+    assert "Traceback" not in done["error"]
+
+
 def _diagonal(small_case, method="moses") -> dict:
     """Seven strain gauges across mid-span, accelerometers on a diagonal, a 2-axle truck on a smooth road."""
     case = small_case()
