@@ -206,12 +206,17 @@ def _cmd_reproduce(args) -> int:
         if workers < 1:
             raise InputError(None, f"--workers: must be at least 1, got {workers}")
     progress = _Progress("table 2")
+    field = args.setting == "field"  # realistic setting 2: seeds from 6, beside the realistic rows
     try:
-        result = table2.table2(seeds=seeds, progress=progress, workers=workers)
+        if field:
+            first = table2.FIELD_SEEDS[0]
+            result = table2.table2_field(seeds=tuple(range(first, first + args.seeds)), progress=progress)
+        else:
+            result = table2.table2(seeds=seeds, progress=progress, workers=workers)
     finally:
         progress.close()
-    paths = table2.write_outputs(result, args.output)
-    print((Path(args.output) / "table2.md").read_text())
+    paths = (table2.write_field_outputs if field else table2.write_outputs)(result, args.output)
+    print((Path(args.output) / ("table2_field.md" if field else "table2.md")).read_text())
     print("written: " + ", ".join(str(p) for p in paths))
     return 0
 
@@ -478,7 +483,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce the paper's results")
     p.add_argument("what", choices=["table2"])
     p.add_argument("-o", "--output", required=True, help="directory for table2.json/.csv/.md and figures.json")
-    p.add_argument("--seeds", type=int, default=5, help="road/noise seeds averaged per row (default 5)")
+    p.add_argument("--seeds", type=int, default=5, help="road/noise seeds averaged per row (default 5: seeds 1-5; "
+                                                         "6-10 with --setting field)")
+    p.add_argument("--setting", choices=["paper", "field"], default="paper",
+                   help="paper (default): the idealised rows (table2.json/.csv/.md, figures.json); field: every "
+                        "preset in realistic setting 2, before and after the scale and shape calibrations "
+                        "(table2_field.json/.md; docs/accuracy.md; runs in this process)")
     p.add_argument("--workers", default="auto",
                    help="processes sharing the simulations, or 'auto' (default): this one plus as many as "
                         "cores stay idle, at most 4; the numbers do not depend on it")

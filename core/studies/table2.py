@@ -10,6 +10,8 @@ simulations can be shared among forked worker processes (``workers``).
 
 :func:`table2` returns the rows and figure data; :func:`table2_csv`, :func:`table2_markdown` and
 :func:`write_outputs` export them (the CLI's ``axleload reproduce table2`` and the service's job).
+The same presets in realistic setting 2 ("field") are :func:`table2_field` (``axleload reproduce
+table2 --setting field``, :mod:`core.studies.table2_field`).
 """
 from __future__ import annotations
 
@@ -37,6 +39,8 @@ from ..vehicles.kinematics import on_span
 from ..simulation.results import KINEMATICS_EXACT, MODEL_NOT_GIVEN
 from ..responses.rows import inertia_response
 from ..simulation.solver import simulate
+# realistic setting 2 ("field"), the same presets: axleload reproduce table2 --setting field
+from .table2_field import FIELD_SEEDS, table2_field, table2_field_markdown, write_field_outputs  # noqa: F401
 
 log = logging.getLogger(__name__)
 
