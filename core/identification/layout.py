@@ -259,7 +259,10 @@ def accelerometer_warning(bridge, accelerometers: Sequence[Station], fit: ModalF
         hints.append(f"{name} moved to {at(x, y)} (condition number then {c:.2g})")
     # The remedy second, before the explanation: a form or a terminal shows a text's start first.
     remedy = "separating them takes" if len(labels) > 1 else "seeing it takes"
-    text = f"Accelerometers {names} {told}" + (f"; {remedy} {', or '.join(hints)}." if hints else ".")
+    text = f"Accelerometers {names} {told}" + (
+        f"; {remedy} {', or '.join(hints)}." if hints else
+        "; no single accelerometer added or moved (on a grid of twentieths of the span and sixteenths of the "
+        "width) makes the fit well conditioned: spread them over the deck, off one line and off its centre lines.")
     return text + (f" The mode shapes at the accelerometers, which the inertia term's modal fit inverts, have a "
                    f"condition number of {number} (> {FIT_CONDITION_LIMIT:.0e}; rank {fit.kept} of {fit.n_modes}), "
                    "so the fit drops the combination of those modes it cannot see (truncated SVD) and the inertia "

@@ -74,6 +74,18 @@ def test_one_line_of_accelerometers_is_singular_and_the_warning_names_the_modes(
     assert layout.modal_fit(slab, _stations(moved)).condition < 10
 
 
+def test_a_layout_no_single_accelerometer_mends_says_so(slab):
+    """Four on the deck's centre line (y = 4 m): two combinations unseen, no one added or moved suffices."""
+    points = ((6.0, 4.0), (3.0, 4.0), (9.0, 4.0), (4.5, 4.0))
+    assert layout.suggest_accelerometer(slab, _stations(points)) == {}
+    text = layout.accelerometer_warning(slab, _stations(points))
+    assert "cannot tell mode 2" in text and "no single accelerometer added or moved" in text
+    assert "one more accelerometer at" not in text and "moved to" not in text
+    # A layout one accelerometer more mends is told where: two on one line, the third at mid-span near an edge.
+    text = layout.accelerometer_warning(slab, _stations(((3.0, 6.0), (9.0, 6.0))))
+    assert "one more accelerometer at x = 6 m, y = 0.5 m" in text
+
+
 def test_layouts_in_use_are_well_conditioned_and_fit_by_plain_least_squares(slab):
     for points in (((3.2, 2.0), (6.0, 2.0), (3.2, 4.0)), ((3.0, 2.0), (6.0, 6.0), (9.0, 3.5))):
         fit = layout.modal_fit(slab, _stations(points))
