@@ -27,7 +27,11 @@ refined by a bounded scalar search to 5 mm, vehicle by vehicle (two sweeps: the 
 event share the gauges).
 
 The influence surfaces are tabulated once per model and station set on a grid of the deck
-(:class:`ResponseTables`, 2 cm along the span, 5 cm across) and interpolated bilinearly.
+(:class:`ResponseTables`, 2 cm along the span, 5 cm across) and interpolated bilinearly. The
+smoothing, the interpolation along x and the load bases are linear in the tables' values, so each
+vehicle's smoothed columns at a trial ``y`` are one sparse product of a design folded once per
+vehicle with the tables' line at ``y`` (the same numbers to rounding, about 2.4 times faster than
+smoothing the columns at every trial).
 """
 from __future__ import annotations
 
@@ -38,7 +42,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
+from scipy.linalg.lapack import dpotrf, dpotrs
 from scipy.ndimage import uniform_filter1d
 from scipy.optimize import minimize_scalar
 
@@ -275,6 +279,87 @@ class _StaticFit:
             self.positions.append(p[lo:hi])
             self.located.append(tables.locate(p[lo:hi]))
             self.bases.append([self._basis(on[:, a], knot)[lo:hi] for a in range(on.shape[1])])
+        self.designs = [self._design(k) for k in range(len(self.bands))]
+        self.edges = np.concatenate([[0], np.cumsum([d[3] for d in self.designs])]).astype(np.int64)
+
+    def _smoothing(self, n_band: int, n_o: int, used: np.ndarray):
+        """The matrix (n_o, n_band) of :meth:`smooth` on a band of ``n_band`` samples (zero outside
+        it), its output rows cut at ``n_o``, sparse; exact in the columns ``used`` (the others are
+        not needed): the shifted impulse response, and near either edge (where the first pass's
+        zeros beyond the band change the second) the filter applied to impulses there."""
+        from scipy.sparse import csc_matrix
+
+        reach = 2 * self.width  # the two passes' reach either side of a sample
+        impulse = np.zeros(2 * reach + 1)
+        impulse[reach] = 1.0
+        taps = period_average(impulse, self.width)
+        used = np.asarray(used, dtype=np.int64)
+        near = (used <= self.width) | (used >= n_band - 1 - self.width)
+        inner = used[~near]
+        o = np.arange(n_o)
+        lag = (o * self.step)[:, None] - inner[None, :] + reach  # (n_o, n_inner)
+        keep = (lag >= 0) & (lag < taps.size)
+        rows, cols = np.nonzero(keep)
+        parts = [(taps[lag[rows, cols]], o[rows], inner[cols])]
+        if near.any():
+            edge = used[near]
+            impulses = np.zeros((n_band, edge.size))
+            impulses[edge, np.arange(edge.size)] = 1.0
+            block = self.smooth(impulses)[:n_o]
+            r, c = np.nonzero(block)
+            parts.append((block[r, c], r, edge[c]))
+        vals, r, c = (np.concatenate(x) for x in zip(*parts))
+        return csc_matrix((vals, (r, c)), shape=(n_o, n_band))
+
+    def _design(self, k: int) -> tuple[slice, object, int, int]:
+        """Vehicle ``k``'s smoothed, subsampled design as a linear map of the tables' values along a
+        line: ``(grid columns used, D, n_o, n_c)`` with ``D`` sparse (n_o·n_c, n_x_used) such that the
+        block at ``y`` is ``D @ line(y)ᵀ`` (n_o·n_c, n_s), rows (output sample, column).
+
+        The smoothing is linear and the interpolation along x linear in the tables' values, so
+        smoothing the columns at every trial ``y`` (what :meth:`block` used to do) is the same as
+        this product, up to rounding: the axles' paths, load bases and the smoothing are folded
+        into ``D`` once per vehicle."""
+        from scipy.sparse import coo_matrix, csr_matrix
+
+        on, i, f = self.located[k]
+        n_band = on.shape[0]
+        first = self.bands[k][0] // self.step
+        n_o = min(-(-n_band // self.step), max(0, self.n_out - first))
+        n_c = sum(basis.shape[1] for basis in self.bases[k])
+        if not on.any() or n_o == 0:
+            return slice(0, 0), csr_matrix((n_o * n_c, 0)), n_o, n_c
+        full_i = np.zeros(on.shape, dtype=np.int64)
+        full_f = np.zeros(on.shape)
+        full_i[on], full_f[on] = i, f[:, 0]
+        j_lo, j_hi = int(i.min()), int(i.max()) + 2
+        n_j = j_hi - j_lo
+        S = self._smoothing(n_band, n_o, np.flatnonzero(on.any(axis=1)))
+        rows, cols, vals, c0 = [], [], [], 0
+        for a, basis in enumerate(self.bases[k]):
+            t = np.flatnonzero(on[:, a])
+            j = full_i[t, a] - j_lo
+            fr = full_f[t, a]
+            for c in range(basis.shape[1]):
+                w = basis[t, c]
+                rows += [t, t]
+                cols += [(c0 + c) * n_j + j, (c0 + c) * n_j + j + 1]
+                vals += [w * (1.0 - fr), w * fr]
+            c0 += basis.shape[1]
+        E = csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_band, n_c * n_j))
+        P = coo_matrix(S @ E)  # (n_o, n_c·n_j): output sample, (column, grid point)
+        D = csr_matrix((P.data, (P.row * n_c + P.col // n_j, P.col % n_j)), shape=(n_o * n_c, n_j))
+        return slice(j_lo, j_hi), D, n_o, n_c
+
+    def _line(self, y: float) -> np.ndarray:
+        """The tables' values along ``y`` as an axle there sees them: its wheels' lines, weighted by
+        their shares (n_s, n_x); zero for a wheel off the deck."""
+        out = np.zeros_like(self.tables.values[0])
+        for offset, share in self.tables.wheel_offsets(self.track if self.tables.width_m > 0.0 else None):
+            line = self.tables.line(y + offset)
+            if line is not None:
+                out += share * line
+        return out
 
     @staticmethod
     def _basis(on: np.ndarray, knot: int | None) -> np.ndarray:
@@ -295,18 +380,14 @@ class _StaticFit:
 
     def block(self, k: int, y: float) -> tuple[int, np.ndarray]:
         """Vehicle ``k``'s smoothed columns at ``y``, compactly: (first row, rows) of the full
-        (n_out·n_s, n_c) block, which is zero outside those rows (rows time-major)."""
+        (n_out·n_s, n_c) block, which is zero outside those rows (rows time-major): the line of
+        the tables at ``y`` times the vehicle's design (:meth:`_design`)."""
         key = (k, round(float(y), 9))
         if key not in self.cache:
-            cols = self.tables.columns(self.positions[k], float(y), self.track, self.located[k])  # (n_s, n_t, n_a)
-            n_s, n_t, _ = cols.shape
-            parts = [cols[:, :, a, None] * basis[None, :, :] for a, basis in enumerate(self.bases[k])]
-            cols = np.concatenate(parts, axis=2)
-            n_c = cols.shape[2]
-            smooth = self.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_c)).reshape(-1, n_s, n_c)
+            used, D, n_o, n_c = self.designs[k]
+            smooth = (D @ np.ascontiguousarray(self._line(float(y))[:, used].T)).reshape(n_o, n_c, self.n_s)
             first = self.bands[k][0] // self.step
-            smooth = smooth[:max(0, self.n_out - first)]
-            self.cache[key] = (first * n_s, np.ascontiguousarray(smooth.reshape(-1, n_c)))
+            self.cache[key] = (first * self.n_s, np.ascontiguousarray(smooth.transpose(0, 2, 1)).reshape(-1, n_c))
         return self.cache[key]
 
     def _cross(self, a: tuple, b: tuple) -> np.ndarray:
@@ -332,22 +413,28 @@ class _StaticFit:
         over one vehicle's y leaves the others' products as they were), solved by Cholesky with a
         ridge of 1e-12 of the mean diagonal; the matrix is small (a few columns per axle).
         Should it not be positive definite, the full least-squares problem is solved instead."""
-        keys = []
-        for k, y in enumerate(ys):
-            self.block(k, y)
-            keys.append((k, round(float(y), 9)))
-        rhs = [self._rhs(a) for a in keys]
-        edges = np.concatenate([[0], np.cumsum([r.size for r in rhs])])
-        G = np.empty((edges[-1], edges[-1]))
+        keys = [(k, round(float(y), 9)) for k, y in enumerate(ys)]
+        for k, key in enumerate(keys):
+            if key not in self.cache:
+                self.block(k, ys[k])
+        rhs = np.concatenate([self._rhs(a) for a in keys]) if keys else np.zeros(0)
+        edges = self.edges
+        n = int(edges[-1])
+        G = np.empty((n, n))
         for i, a in enumerate(keys):
             for j in range(i, len(keys)):
                 cross = self._cross(a, keys[j])
                 G[edges[i]:edges[i + 1], edges[j]:edges[j + 1]] = cross
                 G[edges[j]:edges[j + 1], edges[i]:edges[i + 1]] = cross.T
-        rhs = np.concatenate(rhs)
-        G[np.diag_indices_from(G)] += 1e-12 * max(float(np.trace(G)) / max(G.shape[0], 1), 1e-300)
+        G.flat[::n + 1] += 1e-12 * max(float(G.trace()) / max(n, 1), 1e-300)
         try:
-            loads = cho_solve(cho_factor(G, check_finite=False), rhs, check_finite=False)
+            # LAPACK's Cholesky factor and solve, as scipy.linalg.cho_factor / cho_solve call them
+            factor, info = dpotrf(G, lower=0, clean=0)
+            if info > 0:
+                raise np.linalg.LinAlgError("not positive definite")
+            loads, info = dpotrs(factor, rhs, lower=0)
+            if info != 0:
+                raise np.linalg.LinAlgError("the Cholesky solve failed")
             return loads, max(self.btb - float(loads @ rhs), 0.0)
         except np.linalg.LinAlgError:
             A = np.zeros((self.b.size, rhs.size))

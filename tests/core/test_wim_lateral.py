@@ -109,6 +109,33 @@ def test_static_fit_normal_equations_match_full_least_squares(installation, mode
     assert rss == pytest.approx(float(r @ r), rel=1e-8)
 
 
+def test_static_fit_blocks_are_the_smoothed_columns(installation, model):
+    """A block (each vehicle's design folded once, times the tables' line at y) is the smoothing of
+    the influence columns times the load bases at that y, as the fit defines it, to rounding; also
+    for a truck already on the span when the window opens (the smoothing's edge) and one leaving
+    as it closes."""
+    gauges = [installation.station(n) for n in installation.weigh_stations]
+    tables = response_tables(model, gauges, "strain")
+    time = np.arange(0.0, 3.0, 0.002)
+    trucks = draw_trucks(3, seed=5)
+    positions = [(time - t0)[:, None] * t.speed_m_s - np.concatenate([[0.0], np.cumsum(t.spacings_m)])[None, :]
+                 for t, t0 in zip(trucks, (-0.2, 0.6, 2.5))]
+    recs = np.random.default_rng(0).normal(0.0, 1e-6, (time.size, len(gauges)))
+    fit = _StaticFit(recs, tables, positions, 1.8, 55, 500)
+    assert fit.bands[0][0] == 0 and fit.bands[2][1] == time.size  # cut by the window at both ends
+    for k in range(3):
+        for y in (0.9, 2.03, 4.4, 6.77, 8.1):
+            cols = tables.columns(fit.positions[k], y, 1.8)  # (n_s, n_t, n_axles)
+            cols = np.concatenate([cols[:, :, a, None] * basis[None] for a, basis in enumerate(fit.bases[k])], axis=2)
+            n_s, n_t, n_c = cols.shape
+            first = fit.bands[k][0] // fit.step
+            want = fit.smooth(cols.transpose(1, 0, 2).reshape(n_t, n_s * n_c)).reshape(-1, n_s, n_c)
+            want = want[:fit.n_out - first].reshape(-1, n_c)
+            lo, got = fit.block(k, y)
+            assert lo == first * n_s and got.shape == want.shape
+            assert np.max(np.abs(got - want)) <= 1e-12 * np.max(np.abs(want))
+
+
 def test_response_tables_interpolate_the_influence_surfaces(installation, model):
     stations = [installation.station(n) for n in ("G1", "G4", "E2")]
     tables = response_tables(model, stations, "strain")
