@@ -166,7 +166,11 @@ def _finite(value: float) -> float | None:
 
 def _listed(values: np.ndarray) -> list:
     """Array → JSON list with null where there is no value (NaN)."""
-    return [None if not np.isfinite(v) else float(v) for v in np.asarray(values, dtype=float)]
+    values = np.asarray(values, dtype=float)
+    out = values.tolist()
+    for i in np.flatnonzero(~np.isfinite(values)).tolist():
+        out[i] = None
+    return out
 
 
 def identification_summary(ident, true_axles, length_m: float, axle_entries: list[dict]) -> dict:
