@@ -161,3 +161,28 @@ class DiskBudget:
             log.warning("disk budget: deleted the %d oldest finished job(s), %s, to make room", evicted, _size(freed))
             self._rescan()
         return evicted
+
+
+def evict_lru(directory: Path, max_bytes: int) -> int:
+    """Delete the least recently used ``*.npz`` entries until the directory holds at most ``max_bytes``.
+
+    Recency is the file's modification time: workers touch an entry each time they use it.
+    """
+    if not directory.is_dir():
+        return 0
+    entries = []
+    for path in directory.glob("*.npz"):
+        try:
+            st = path.stat()
+        except FileNotFoundError:
+            continue
+        entries.append((st.st_mtime, st.st_size, path))
+    total = sum(size for _, size, _ in entries)
+    evicted = 0
+    for _, size, path in sorted(entries, key=lambda e: e[0]):
+        if total <= max_bytes:
+            break
+        path.unlink(missing_ok=True)
+        total -= size
+        evicted += 1
+    return evicted

@@ -8,12 +8,17 @@
 * The page's own files (``/``, ``/js``, ``/css``): ``no-cache`` with their ETags, so an updated
   dashboard is picked up at once while unchanged files cost a 304.
 
-Compression is Starlette's ``GZipMiddleware`` (added in :func:`app.main.create_app`).
+Compression is Starlette's ``GZipMiddleware`` behind :class:`BoundedGZipMiddleware` (added in
+:func:`app.main.create_app`): a response larger than ``AXLELOAD_GZIP_MAX_BYTES`` (its
+``Content-Length``: a views file, a result), or one that says ``Cache-Control: no-transform`` (a large
+result streamed as CSV), is sent as it is, never gzipped per request (gzip of a 213 MB views file took
+31.6 s of the web process's CPU per download).
 """
 from __future__ import annotations
 
 import re
 
+from starlette.middleware.gzip import GZipMiddleware
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 _IMMUTABLE = re.compile(r"^/api/jobs/[^/]+/(result|views|cases/\d+(/views)?)$")
@@ -67,3 +72,39 @@ class CacheControlMiddleware:
             await send(message)
 
         await self.app(scope, receive, with_header)
+
+
+def _uncompressed(message: Message, maximum_size: int) -> bool:
+    """Whether a response (its start message) is sent as it is: over ``maximum_size`` bytes, or
+    ``Cache-Control: no-transform``."""
+    for key, value in message.get("headers", []):
+        key = key.lower()
+        if key == b"content-length" and value.isdigit() and int(value) > maximum_size:
+            return True
+        if key == b"cache-control" and b"no-transform" in value.lower():
+            return True
+    return False
+
+
+class BoundedGZipMiddleware:
+    """Gzip for responses from ``minimum_size`` to ``maximum_size`` bytes; larger ones (or those marked
+    ``no-transform``) go out uncompressed, so that no download costs the web process a compression."""
+
+    def __init__(self, app: ASGIApp, minimum_size: int = 1000, maximum_size: int = 8_000_000):
+        self.app, self.minimum_size, self.maximum_size = app, minimum_size, maximum_size
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        raw = {"on": False}
+
+        async def deciding(scope: Scope, receive: Receive, gzip_send: Send) -> None:
+            async def choose(message: Message) -> None:
+                if message["type"] == "http.response.start":
+                    raw["on"] = _uncompressed(message, self.maximum_size)
+                await (send if raw["on"] else gzip_send)(message)  # past the compressor, or through it
+
+            await self.app(scope, receive, choose)
+
+        await GZipMiddleware(deciding, minimum_size=self.minimum_size)(scope, receive, send)

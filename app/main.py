@@ -9,7 +9,6 @@ from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.middleware.gzip import GZipMiddleware
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from starlette.routing import compile_path
@@ -20,7 +19,7 @@ from core import __version__
 from core import CaseError
 
 from .errors import DISK_FULL, DataBudgetFull, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy
-from .http_cache import CacheControlMiddleware
+from .http_cache import BoundedGZipMiddleware, CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .security import Guard
 from .service import JobService, ServiceUnavailable
@@ -169,7 +168,7 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
         app.include_router(router)
     # Compressed JSON and Plotly bundle (the inner middleware sets Cache-Control first).
     app.add_middleware(CacheControlMiddleware)
-    app.add_middleware(GZipMiddleware, minimum_size=1000)
+    app.add_middleware(BoundedGZipMiddleware, minimum_size=1000, maximum_size=settings.gzip_max_bytes)
     app.add_middleware(Guard, settings=settings)  # outermost: the checks come before anything else
 
     operations: list = []  # (path regex, methods) of the documented operations

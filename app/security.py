@@ -17,7 +17,8 @@ In order:
    the client a 413 (a declared ``Content-Length`` over the limit is refused before reading).
    JSON bodies: ``max_body_bytes``; multipart uploads: ``max_upload_bytes`` plus room for the form.
 
-Every response gets security headers (no sniffing, no framing, a same-origin content policy).
+The request's client (its peer address) is recorded for the per-client queue limit
+(:mod:`app.quotas`). Every response gets security headers (no sniffing, no framing, a same-origin content policy).
 """
 from __future__ import annotations
 

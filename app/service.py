@@ -26,7 +26,7 @@ from pathlib import Path
 
 from . import budget, jobs
 from .budget import Limits
-from .disk import DiskBudget
+from .disk import DiskBudget, evict_lru
 from .errors import FilesMissing, InputError, QueueFull, Redactor, ServiceUnavailable, error_text
 from .quotas import CLIENT, ClientQueues
 from .runner import JobCancelled, Runner, WorkerDied, make_runner
@@ -395,22 +395,30 @@ class JobService:
     async def compute(self, kind: str, request: dict, fn, *args, is_disconnected=None) -> bytes:
         """Run a plot computation on a worker and return its JSON; cached by request.
 
-        Raises :class:`ServiceUnavailable` after ``modal_timeout_s``, and cancels the work when the
-        client goes away (``is_disconnected``: an async callable).
+        Raises :class:`ServiceUnavailable` once it has run on its worker for ``plot_time_s`` (its time
+        budget: the worker is stopped, so that the next user's plot starts) or has waited and run for
+        ``modal_timeout_s`` in all, and cancels the work when the client goes away (``is_disconnected``:
+        an async callable).
         """
         key = self._cache_key(kind, request)
         cached = self._responses.get(key)
         if cached is not None:
             return cached
         attachments = self.attachments(request)
-        future = self.plot_runner.submit(fn, *args, self.cache_dir, attachments)
+        began: list[float] = []  # when a worker started it (its first progress report)
+        future = self.plot_runner.submit(fn, *args, self.cache_dir, attachments,
+                                         on_progress=lambda _f: began.append(began[0] if began else time.monotonic()))
         loop = asyncio.get_running_loop()
         done = loop.create_future()
         future.add_done_callback(lambda f: loop.call_soon_threadsafe(lambda: done.done() or done.set_result(None)))
-        deadline = time.monotonic() + self.settings.modal_timeout_s
+        deadline, budget_s = time.monotonic() + self.settings.modal_timeout_s, self.settings.plot_time_s
         try:
             while not done.done():
-                await asyncio.wait([done], timeout=0.25)
+                await asyncio.wait([done], timeout=0.1)
+                if began and not done.done() and time.monotonic() > began[0] + budget_s:
+                    raise ServiceUnavailable(f"this plot ran for longer than its time budget of {budget_s:g} s "
+                                             "(AXLELOAD_PLOT_TIME_S) and was stopped; use a coarser mesh or grid, or "
+                                             "fewer modes")
                 if time.monotonic() > deadline:
                     raise ServiceUnavailable(f"the computation took longer than {self.settings.modal_timeout_s:g} s "
                                              "(AXLELOAD_MODAL_TIMEOUT_S); use a coarser mesh or grid")
@@ -564,28 +572,3 @@ def _touch(path: Path) -> None:
         os.utime(path)
     except OSError:  # missing (the worker says so) or read-only: nothing to refresh
         pass
-
-
-def evict_lru(directory: Path, max_bytes: int) -> int:
-    """Delete the least recently used ``*.npz`` entries until the directory holds at most ``max_bytes``.
-
-    Recency is the file's modification time: workers touch an entry each time they use it.
-    """
-    if not directory.is_dir():
-        return 0
-    entries = []
-    for path in directory.glob("*.npz"):
-        try:
-            st = path.stat()
-        except FileNotFoundError:
-            continue
-        entries.append((st.st_mtime, st.st_size, path))
-    total = sum(size for _, size, _ in entries)
-    evicted = 0
-    for _, size, path in sorted(entries, key=lambda e: e[0]):
-        if total <= max_bytes:
-            break
-        path.unlink(missing_ok=True)
-        total -= size
-        evicted += 1
-    return evicted

@@ -61,8 +61,14 @@ class Settings(BaseSettings):
                                         "job store). Each submission's output is estimated from its request; when "
                                         "it does not fit, the oldest finished jobs are deleted, and if that is not "
                                         "enough it is refused (507). Unset: only the file system's free space")
+    gzip_max_bytes: int = Field(
+        8_000_000, ge=0, description="Largest response gzipped per request (bytes); larger downloads (views files, "
+                                     "results, a large result as CSV) are sent uncompressed")
     page_size_limit: int = Field(200, ge=1, le=10_000, description="Largest page of GET /api/jobs")
-    modal_timeout_s: float = Field(120.0, gt=0, description="Longest /api/bridges computation (s; 503 beyond)")
+    modal_timeout_s: float = Field(120.0, gt=0, description="Longest /api/bridges request, waiting for the plot "
+                                                             "worker included (s; 503 beyond)")
+    plot_time_s: float = Field(20.0, gt=0, description="Time budget of one /api/bridges plot on the plot worker (s): "
+                                                       "beyond, it is stopped (503) and the next user's plot starts")
     retention_days: float | None = Field(
         None, gt=0, description="Finished jobs (records, results, uploads) older than this are deleted, and "
                                 "calibrated model files neither saved nor named by a job for this long; unset: kept "

@@ -211,6 +211,8 @@ def modes_task(bridge_data: dict, nx: int, ny: int, limits: dict | None, cache_d
     """Frequencies and mode shapes of a bridge on an ``nx`` × ``ny`` grid (for plotting), as JSON."""
     import numpy as np
 
+    started(progress)  # (its time budget counts from here: AXLELOAD_PLOT_TIME_S)
+
     with materialised({"bridge": bridge_data}, attachments) as data:
         model = bridge_model(_bridge(data["bridge"]), cache_dir)
     _grid_checked(model, nx, ny, limits)
@@ -226,6 +228,8 @@ def influence_task(bridge_data: dict, station: dict, response: str, method: str,
                    progress=None) -> bytes:
     """A station's influence surface on a grid, as JSON; a ValueError says what is wrong with the station."""
     from core import Station, influence_surface
+
+    started(progress)
 
     with materialised({"bridge": bridge_data}, attachments) as data:
         model = bridge_model(_bridge(data["bridge"]), cache_dir)

@@ -1,7 +1,8 @@
 """A grid of cases run as one job: ``POST /api/sweeps``, job kind ``sweep``.
 
 The grid is expanded (every case validated, confined and costed) before the job is stored; the job
-then runs on a thread of its own that hands the cases to the workers in chunks
+then waits for one of a few driver threads (one per worker, not one per sweep) that hands its cases to the
+workers in chunks
 (:mod:`app.jobs.sweep_run`). Its result is its table (``result.json``, schema
 :data:`~app.jobs.sweep_run.SWEEP_SCHEMA`): written when the sweep starts (every row pending) and
 rewritten as chunks finish, in whatever order they do; a stopped sweep keeps the rows it finished.
@@ -15,6 +16,7 @@ import itertools
 import json
 import logging
 import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -35,6 +37,8 @@ log = logging.getLogger(__name__)
 #: The cases a sweep ran (in its job directory): what a case's result is recomputed from.
 SWEEP_CASES_SCHEMA = "axleload.sweep-cases/1"
 SWEEP_CASES_FILE = "cases.json"
+#: Most threads driving running sweeps at once (one per worker up to this).
+MAX_DRIVERS = 16
 #: Bytes of a sweep's table row, at most (its values, its summary, its link; the disk budget's estimate).
 ROW_BYTES = 2_000
 #: Deepest JSON value accepted in a sweep grid (a grid value replaces one case-file field).
@@ -89,6 +93,7 @@ class Sweep(JobKind):
         super().__init__(service)
         self._lock = threading.Lock()
         self._case_locks: dict[tuple[str, int], threading.Lock] = {}  # cases being recomputed
+        self._drivers: ThreadPoolExecutor | None = None
 
     def submit(self, sweep: SweepSchema):
         service = self.service
@@ -96,10 +101,17 @@ class Sweep(JobKind):
         cases = self.expand(sweep)
         data = sweep.model_dump(mode="json")
         job = self.create({"sweep": data, "n_cases": len(cases)}, data, self.sweep_output_bytes(sweep, cases))
-        thread = threading.Thread(target=self._run, args=(job.id, sweep, cases), daemon=True,
-                                  name=f"sweep-{job.id[:8]}")
-        thread.start()
+        self._driver().submit(self._run, job.id, sweep, cases)
         return job
+
+    def _driver(self) -> ThreadPoolExecutor:
+        """The threads that hand sweeps' chunks to the workers: one per worker (at most
+        :data:`MAX_DRIVERS`), not one per sweep; a sweep waits for one, ``accepted``, in submission order."""
+        with self._lock:
+            if self._drivers is None:
+                n = max(1, min(MAX_DRIVERS, self.service.runner.workers))
+                self._drivers = ThreadPoolExecutor(max_workers=n, thread_name_prefix="axleload-sweep")
+            return self._drivers
 
     def rerun(self, job):
         return self.submit(SweepSchema.model_validate(job.params["sweep"]))
@@ -270,6 +282,7 @@ class Sweep(JobKind):
                 if not fut.done():
                     service.runner.cancel(fut)
             service.untrack(job_id)
+            service.disk.release(job_id)
             if stopped is not None:
                 self._close_table(job_id, table, stopped)
 

@@ -21,6 +21,9 @@ router = APIRouter(prefix="/api", tags=["jobs"], route_class=FieldLocRoute, resp
 #: Largest offset of a listing (beyond any real store; keeps the number inside SQL's integers).
 MAX_OFFSET = 1_000_000_000
 JOB_ID = {"min_length": 1, "max_length": 64}
+#: CSV bytes per byte of a result's NPZ, about (a float64 as text and its separator, 8 bytes in the NPZ):
+#: a CSV likely over AXLELOAD_GZIP_MAX_BYTES is sent uncompressed (``no-transform``).
+CSV_PER_NPZ_BYTE = 3
 
 RESULT_RESPONSES = {
     200: {"description": "JSON (the result, or a sweep's table), CSV (one row per step, units in the header) "
@@ -84,7 +87,7 @@ def _format_error(message: str) -> HTTPException:
     return HTTPException(422, [{"loc": ["query", "format"], "msg": message, "type": "value_error"}])
 
 
-def _result_response(path_json, path_npz, fmt: str, filename: str):
+def _result_response(path_json, path_npz, fmt: str, filename: str, gzip_max_bytes: int):
     needed = path_json if fmt == "json" else path_npz
     if not needed.is_file():
         # Removed from disk behind the service's back (or by retention while this request came in).
@@ -97,8 +100,10 @@ def _result_response(path_json, path_npz, fmt: str, filename: str):
         arrays = read_npz(path_npz)
     except Exception:  # noqa: BLE001 - a damaged archive (BadZipFile, EOFError, a bad array header ...)
         raise FilesMissing("the result files of this job are damaged; run it again") from None
-    return StreamingResponse(csv_rows(arrays), media_type="text/csv",
-                             headers={"Content-Disposition": f'attachment; filename="{filename}.csv"'})
+    headers = {"Content-Disposition": f'attachment; filename="{filename}.csv"'}
+    if path_npz.stat().st_size * CSV_PER_NPZ_BYTE > gzip_max_bytes:
+        headers["Cache-Control"] = "private, max-age=3600, no-transform"  # large: sent uncompressed
+    return StreamingResponse(csv_rows(arrays), media_type="text/csv", headers=headers)
 
 
 def _kind_file(directory, name: str, media_type: str, stem: str):
@@ -171,7 +176,7 @@ def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", 
     if format in kind.result_files:
         return _kind_file(service.job_dir(job_id), *kind.result_files[format], f"axleload-{job_id[:8]}")
     return _result_response(service.result_file(job_id), service.result_file(job_id, "npz"), format,
-                            f"axleload-{job_id[:8]}")
+                            f"axleload-{job_id[:8]}", service.settings.gzip_max_bytes)
 
 
 @router.get("/jobs/{job_id}/cases/{index}", summary="The result of one case of a sweep", response_class=Response,
@@ -185,7 +190,8 @@ def get_result(job_id: str, service: ServiceDep, format: Literal["json", "csv", 
 def get_case_result(job_id: str, index: int, service: ServiceDep,
                     format: Literal["json", "csv", "npz"] = "json"):
     path = case_file(service, job_id, index)
-    return _result_response(path, path.with_suffix(".npz"), format, f"axleload-{job_id[:8]}-{index}")
+    return _result_response(path, path.with_suffix(".npz"), format, f"axleload-{job_id[:8]}-{index}",
+                            service.settings.gzip_max_bytes)
 
 
 def case_file(service, job_id: str, index: int):
