@@ -17,7 +17,7 @@ from dataclasses import replace
 
 from ..errors import InputError
 from ..schemas import CaseSchema
-from ..tasks import bridge_model, materialised
+from ..tasks import bridge_model, materialised, started
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +45,7 @@ def layout_task(case_data: dict, measured: bool, cache_dir: str | bool, attachme
     """The layout checks of a case, as JSON: ``{"warnings": [...]}`` or ``{"refused": {field, message}}``."""
     from core import CaseError, check_case_layout
 
+    started(progress)  # (on the plot worker, its time budget counts from here: AXLELOAD_PLOT_TIME_S)
     with materialised(case_data, attachments) as data:
         case = CaseSchema.model_validate(data).to_core()
         bridge = bridge_model(case.bridge, cache_dir)
