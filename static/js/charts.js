@@ -94,8 +94,23 @@ export function readableRange(axle) {
   return [lo - 0.35 * span, hi + 0.35 * span];
 }
 
+/** The closed outline (kN) of a band ``{low, high}`` (N, null where there is none) over ``x``: the high
+ * edge forwards, the low edge backwards, over the samples where both are known; null without any. */
+export function bandPolygon(x, band) {
+  if (!band || !Array.isArray(band.low) || !Array.isArray(band.high)) return null;
+  const idx = [];
+  for (let i = 0; i < Math.min(x.length, band.low.length, band.high.length); i++) {
+    if (band.low[i] !== null && band.high[i] !== null && x[i] !== null) idx.push(i);
+  }
+  if (!idx.length) return null;
+  const back = [...idx].reverse();
+  return {x: [...idx.map((i) => x[i]), ...back.map((i) => x[i])],
+          y: [...idx.map((i) => band.high[i] / 1000), ...back.map((i) => band.low[i] / 1000)]};
+}
+
 /**
- * One axle's forces (kN) against its position x (m) or time t (s).
+ * One axle's forces (kN) against its position x (m) or time t (s), with the identified force's 95 % band
+ * when the result has one (``axle.band``).
  * @param {HTMLElement} div
  * @param {object} axle result.axles[i]
  * @param {number[]} time result.time
@@ -113,6 +128,13 @@ export function drawForceChart(div, axle, time, axis, span, {fullRange = false, 
     type: "scatter", mode: "lines", name, x, y, line: {color, width: 1.6, ...(extra.line || {})},
     hovertemplate: `%{y:.2f} kN<extra>${name}</extra>`, connectgaps: false, ...extra.trace,
   });
+  const band = bandPolygon(x, axle.band);
+  if (band) {
+    // The identified force's 95 % band: one closed polygon (high forwards, low backwards), beneath the lines.
+    traces.push({type: "scatter", mode: "lines", name: "95 % band", x: band.x, y: band.y, fill: "toself",
+                 fillcolor: "rgba(224,102,15,0.18)", line: {width: 0, color: "rgba(224,102,15,0)"}, hoverinfo: "skip",
+                 meta: "band"});
+  }
   if (Array.isArray(axle.true_force)) line("true", toKn(axle.true_force), t.trueLine);
   if (Array.isArray(axle.identified_force)) line("identified", toKn(axle.identified_force), COLORS.identified);
   if (typeof axle.static_load === "number") {

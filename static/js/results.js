@@ -35,6 +35,8 @@ export const LAMBDA_MEANING = {
     + "mean static weight: larger λ gives smoother forces; chosen by GCV unless fixed.",
   moses: "not used: Moses fits one constant weight per axle by plain least squares.",
 };
+export const SKILL_FORMULA = "dynamic skill = 1 − E_identified / E_constant: E is the error above, E_constant that of a "
+  + "constant equal to the true static load (1: the true force; 0: no better than the static load; negative: worse)";
 export const ERROR_FORMULA = "error = Σ|F_identified − F_true| / Σ|F_true| × 100 %, summed over the time steps the axle "
   + "is on the span (0 < x < L); the paper's eq. 28. Trimmed: only the steps with f·L ≤ x ≤ (1 − f)·L.";
 
@@ -317,6 +319,7 @@ export class ResultsView {
       h("td", {class: "num"}, fmt(a.static_load / 1000)),
       h("td", {class: "num", testid: "error-percent"}, fmt(a.error_percent)),
       h("td", {class: "num", testid: "error-percent-trimmed"}, fmt(a.error_percent_trimmed)),
+      h("td", {class: "num", testid: "dynamic-skill"}, fmt(a.dynamic_skill)),
       h("td", {class: "num"}, typeof a.static_weight === "number" ? fmt(a.static_weight / 1000) : "—"),
       h("td", {class: "num"}, fmt(a.static_weight_error_percent)),
       h("td", {class: "center"}, classOf(a)),
@@ -328,7 +331,9 @@ export class ResultsView {
           h("th", {}, "Axle"), h("th", {}, "Static load (kN)"),
           h("th", {}, h("abbr", {title: ERROR_FORMULA, testid: "error-formula", tabindex: 0}, "Error (%)")),
           h("th", {}, h("abbr", {title: ERROR_FORMULA.replace("f·L", `${fmt((result.identification?.trim_fraction ?? 0.1) * 100, 0)} % of L, f·L`),
-                                 tabindex: 0}, "Trimmed error (%)")), h("th", {}, "Static weight (kN)"), h("th", {}, "Static weight error (%)"),
+                                 tabindex: 0}, "Trimmed error (%)")),
+          h("th", {}, h("abbr", {title: SKILL_FORMULA, tabindex: 0}, "Dynamic skill")),
+          h("th", {}, "Static weight (kN)"), h("th", {}, "Static weight error (%)"),
           h("th", {}, "COST 323 class (axle)"), h("th", {}, "Contact lost (steps)"))),
         h("tbody", {}, rows)));
   }

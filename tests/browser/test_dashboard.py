@@ -89,7 +89,8 @@ def test_run_compare_forces_then_rerun_with_noise_and_crossing(dashboard, client
     traces = dashboard.traces("force-chart-0")
     assert {"true", "identified", "static"} <= {t["name"] for t in traces}
     for t in traces:
-        assert t["x"] == n_steps and t["y"] == n_steps, t
+        if t["name"] != "95 % band":  # the band is one closed outline over the span (tests/browser/test_force_bands.py)
+            assert t["x"] == n_steps and t["y"] == n_steps, t
     first_error = dashboard.error_percent()
     assert 0 <= first_error < 5
     assert el("download-csv").get_attribute("href") == f"/api/jobs/{full_id}/result?format=csv"
