@@ -95,6 +95,10 @@ def _skill_lines(study: dict) -> list[str]:
         out += ["", (f"95 % intervals on the static weights hold the truth for {100 * cov['gross_weight']:.0f} % of "
                      f"gross weights ({cov['n']['gross_weight']}), {groups}{100 * cov['axle']:.0f} % of axle loads "
                      f"({cov['n']['axle']}).")]
+    if cov.get("samples") is not None:
+        out += ["", (f"95 % bands on the time-varying forces hold the true force at {100 * cov['samples']:.1f} % of the "
+                     f"axles' samples ({cov['n']['samples']})" + (f", {100 * cov['group_samples']:.1f} % of the group "
+                     f"totals' ({cov['n']['group_samples']})" if cov.get("group_samples") is not None else "") + ".")]
     lat = study.get("lateral_error_m") or {}
     if lat.get("n"):
         out += ["", (f"Lateral position given to the identification: {study['setting']['lateral'].replace('_', ' ')} "
