@@ -3,6 +3,9 @@
 Writes ``benchmarks/field_results.json`` and prints the markdown tables of ``docs/accuracy.md``.
 Run with ``python benchmarks/field_accuracy.py`` (about ten minutes on two cores). The accuracy
 study over traffic is its own command: ``axleload study accuracy --trucks 100 --seed 1 -o out/study``.
+Table 2 in realistic setting 2 ("field": partly fixed supports, a softened zone, the nominal pinned
+model) is ``axleload reproduce table2 --setting field`` (``core/studies/table2_field.py``: the same
+seeds 6–10, beside these rows in docs/accuracy.md).
 
 Settings (docs/accuracy.md):
 
