@@ -7,6 +7,7 @@ import reprlib
 from contextlib import asynccontextmanager
 from pathlib import Path
 
+import anyio.to_thread
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
@@ -21,6 +22,7 @@ from core import CaseError
 from .errors import DISK_FULL, DataBudgetFull, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy
 from .http_cache import BoundedGZipMiddleware, CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
+from .quotas import SubmissionGate
 from .security import Guard
 from .service import JobService, ServiceUnavailable
 from .settings import Settings
@@ -98,6 +100,8 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
     async def lifespan(app: FastAPI):
         app.state.settings = settings
         app.state.service = service or JobService(settings)
+        # The threads that run synchronous routes and file responses: bounded (anyio's default is 40).
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.web_threads
         log.info("axleload %s: data in %s, executor %s", __version__, settings.data_dir, settings.executor)
         try:
             yield
@@ -167,6 +171,7 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
                    dashboard.router, traffic.router):
         app.include_router(router)
     # Compressed JSON and Plotly bundle (the inner middleware sets Cache-Control first).
+    app.add_middleware(SubmissionGate, slots=settings.submission_slots)  # innermost: a burst cannot starve reads
     app.add_middleware(CacheControlMiddleware)
     app.add_middleware(BoundedGZipMiddleware, minimum_size=1000, maximum_size=settings.gzip_max_bytes)
     app.add_middleware(Guard, settings=settings)  # outermost: the checks come before anything else

@@ -12,6 +12,7 @@ process: services sharing a job store each count the submissions they received.
 """
 from __future__ import annotations
 
+import asyncio
 import threading
 from contextvars import ContextVar
 from typing import TYPE_CHECKING
@@ -60,3 +61,41 @@ class ClientQueues:
         if client is not None:
             with self._lock:
                 self._jobs.setdefault(client, []).append(job_id)
+
+
+class SubmissionGate:
+    """ASGI middleware: at most ``slots`` JSON writes (submissions: ``POST``, ``PUT``, ``PATCH`` under ``/api/``)
+    are validated and costed at once; the others wait, holding no thread, so that status reads are
+    not starved of the interpreter by a burst of submissions. A body is read before its request takes
+    a place (a slow client holds none); multipart uploads and ``/api/bridges/`` (which wait for the plot
+    worker, not the web process) pass straight through."""
+
+    def __init__(self, app, slots: int = 2):
+        self.app, self.slots = app, slots
+        self._places: asyncio.Semaphore | None = None
+
+    @staticmethod
+    def _gated(scope) -> bool:
+        path = scope.get("path", "")
+        if scope["type"] != "http" or scope["method"] not in ("POST", "PUT", "PATCH") or not path.startswith("/api/"):
+            return False
+        content_type = next((v for k, v in scope.get("headers", []) if k.lower() == b"content-type"), b"")
+        return not path.startswith("/api/bridges/") and not content_type.lower().startswith(b"multipart/")
+
+    async def __call__(self, scope, receive, send):
+        if not self._gated(scope):
+            return await self.app(scope, receive, send)
+        messages = []
+        while True:  # (the front door has bounded the body's size)
+            message = await receive()
+            messages.append(message)
+            if message["type"] != "http.request" or not message.get("more_body", False):
+                break
+
+        async def replay():
+            return messages.pop(0) if messages else await receive()
+
+        if self._places is None:
+            self._places = asyncio.Semaphore(self.slots)
+        async with self._places:
+            await self.app(scope, replay, send)

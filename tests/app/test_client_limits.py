@@ -58,3 +58,46 @@ def test_200_sweeps_do_not_take_a_web_thread_each(api, small_case, long_case):
     # 2 workers (inline: threads), 2 sweep drivers, the service's upkeep and the test client's own.
     assert threads <= 2 * 2 + 10, (threads, names)
     assert statuses.count("accepted") >= 100, statuses  # (counted while most sweeps were still waiting)
+
+
+def test_a_burst_of_submissions_is_costed_a_few_at_a_time_and_threads_are_bounded(api, small_case, monkeypatch):
+    import time
+
+    import anyio.to_thread
+
+    with api(submission_slots=2, web_threads=4) as client:
+        kind = client.app.state.service.kinds["simulate"]
+        submit, state, lock = kind.submit, {"now": 0, "most": 0}, threading.Lock()
+
+        def counted(*request):
+            with lock:
+                state["now"] += 1
+                state["most"] = max(state["most"], state["now"])
+            try:
+                time.sleep(0.2)  # (costing a large case takes a while)
+                return submit(*request)
+            finally:
+                with lock:
+                    state["now"] -= 1
+
+        monkeypatch.setattr(kind, "submit", counted)
+        results, reads = [], []
+
+        def post():
+            results.append(client.post("/api/jobs", json=small_case()).status_code)
+
+        threads = [threading.Thread(target=post) for _ in range(8)]
+        for t in threads:
+            t.start()
+        time.sleep(0.1)
+        for _ in range(5):  # status reads meanwhile are not queued behind the burst
+            t0 = time.monotonic()
+            assert client.get("/api/health").status_code == 200
+            reads.append(time.monotonic() - t0)
+        for t in threads:
+            t.join()
+        tokens = client.portal.call(lambda: anyio.to_thread.current_default_thread_limiter().total_tokens)
+    assert results == [201] * 8
+    assert state["most"] == 2, state  # at most submission_slots at once (8 would run together without the gate)
+    assert max(reads) < 0.5, reads  # (the burst takes 0.8 s: 8 × 0.2 s over 2 places)
+    assert tokens == 4
