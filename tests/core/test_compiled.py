@@ -107,8 +107,8 @@ def recorded():
 
 
 def _synthetic() -> dict:
-    """Arguments for the kernels the runs above do not call: the banded Cholesky of a given α and a
-    plate field's scattered patch averages; and for one they call only while the static influence
+    """Arguments for the kernels the runs above do not call: the banded Cholesky of a given α, the band of
+    its inverse and a plate field's scattered patch averages; and for one they call only while the static influence
     fields are not in the modes cache yet (the tyre patch's pieces of an element line)."""
     rng = np.random.default_rng(7)
     n, kd = 7, 2
@@ -126,6 +126,8 @@ def _synthetic() -> dict:
     plate = (rng.normal(size=(nx * ny, 16)), nx, ny, 6.0, 4.0, x, y, 0.25, 0.5, np.empty(x.size))
     return {("identification", "banded_cholesky"): [(band,)],
             ("identification", "banded_cholesky_solve"): [(factor, rng.normal(size=(n, 2)))],
+            # the forces' bands ask for it only when a result is written (core/identification/uncertainty.py)
+            ("identification", "banded_inverse_band"): [(factor, np.zeros((n, kd + 1)))],
             ("vehicles", "plate_patch_average"): [plate],
             ("vehicles", "element_pieces"): [(0.3, 1.7, 4, 0.5, np.zeros(8, dtype=np.int64), np.zeros((8, 4)))]}
 
