@@ -25,10 +25,15 @@ of Newey & West (1987),
 
 whose middle, the long-run sum of the scores ``g``, is estimated by pre-whitening with a VAR(1)
 filter and a Bartlett kernel on the innovations with Andrews' (1991) plug-in bandwidth (Andrews &
-Monahan 1992), so that a residual correlated over longer spans widens the interval accordingly. An optional relative model uncertainty (for instance what a calibration
-left: its residual) adds ``(u·W)²`` to each variance. A 95 % interval is ``W ± 1.96 √C_aa``; group
-and gross weights sum the axles' covariance (``1ᵀ C 1``). The intervals speak of the static weight
-the records determine through this model; they are not a COST 323 accuracy class.
+Monahan 1992), so that a residual correlated over longer spans widens the interval accordingly.
+The filter's roots are capped (:data:`MAX_PREWHITEN_ROOT` for the axles' intervals,
+:data:`MAX_PREWHITEN_ROOT_SUMS` for groups and gross weight: one cap cannot give both their
+nominal coverage, see there). An optional relative uncertainty ``u`` of the model's scale (for
+instance what a calibration left: its residual) adds ``u² W Wᵀ``: ``(u·W)²`` to an axle's variance,
+``(u·ΣW)²`` to a sum's, since a scale error moves every axle alike. A 95 % interval is
+``W ± 1.96 √C_aa``; group and gross weights sum the axles' covariance (``1ᵀ C 1``). The intervals
+speak of the static weight the records determine through this model; they are not a COST 323
+accuracy class.
 """
 from __future__ import annotations
 
@@ -143,14 +148,22 @@ def _bartlett_sum(u: np.ndarray) -> np.ndarray:
 
 #: Largest eigenvalue modulus allowed to the pre-whitening VAR(1) filter: the recolouring multiplies
 #: the innovations' variance by up to ``1/(1 − root)²``, and on an event's few hundred samples of
-#: vibration a fitted root near 1 makes that explode. 0.9 was chosen on simulated traffic streams of
-#: seeds 101 (300 s) and 102 (400 s) of the default installation (not the seeds reported in
-#: docs/accuracy.md): gross-weight intervals then covered 100 % and 94 % of 23 and 33 trucks, against
-#: 70 % and 79 % with no pre-whitening and 100 % with intervals three times wider at 0.97.
-MAX_PREWHITEN_ROOT = 0.9
+#: vibration a fitted root near 1 makes that explode. The scores of an event sampled at hundreds of
+#: hertz are smooth, so the fitted root is nearly always above the cap and the cap sets the width.
+#: Chosen on simulated traffic streams of seeds 101 and 102 (1200 s each, 95 and 102 trucks, 764
+#: single axles; not the seeds reported in docs/accuracy.md), with detectors: at 0.82 the axles'
+#: intervals covered 95.5 % of the true axle loads (|error| < σ for 68 %); at 0.9 (the value before)
+#: 98.8 % (86 %), at 0.6 84.6 %.
+MAX_PREWHITEN_ROOT = 0.82
+#: The same cap for the intervals of sums of axles (groups and gross weight). The axles' errors are
+#: more negatively correlated (load passed between axles) than the capped filter's covariance says,
+#: so one cap cannot serve both: at 0.82 the gross intervals covered 98.5 % of the 197 trucks of
+#: seeds 101 and 102 with |error| < σ for 85 % (not 68 %), groups 99.4 % of 162; at 0.65 the gross
+#: intervals covered 96.4 % (|error| < σ for 70 %) and the groups 95.7 %, at 0.9 99.0 % and 99.4 %.
+MAX_PREWHITEN_ROOT_SUMS = 0.65
 
 
-def long_run_sum(g: np.ndarray) -> np.ndarray:
+def long_run_sum(g: np.ndarray, max_root: float = MAX_PREWHITEN_ROOT) -> np.ndarray:
     """The long-run sum ``Σ_l Γ_l`` of a score series ``g`` (n_t, n), pre-whitened.
 
     Andrews & Monahan (1992): fit a VAR(1) ``g_t = Φ g_{t−1} + u_t``, take the Bartlett–Andrews
@@ -165,17 +178,26 @@ def long_run_sum(g: np.ndarray) -> np.ndarray:
     x, y = g[:-1], g[1:]
     phi = np.linalg.lstsq(x, y, rcond=None)[0].T  # y_t ≈ Φ x_t
     roots = np.abs(np.linalg.eigvals(phi))
-    if roots.size and roots.max() > MAX_PREWHITEN_ROOT:
-        phi = phi * (MAX_PREWHITEN_ROOT / roots.max())
+    if roots.size and roots.max() > max_root:
+        phi = phi * (max_root / roots.max())
     u = y - x @ phi.T
     omega = _bartlett_sum(u) * (g.shape[0] / u.shape[0])
     inv = np.linalg.inv(np.eye(n) - phi)
     return inv @ omega @ inv.T
 
 
-def hac_covariance(A: np.ndarray, r: np.ndarray) -> np.ndarray:
+def _sandwich_parts(A: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The bread ``(AᵀA)⁺`` and the per-step scores (the steps where any is non-zero) of the sandwich."""
+    n_t, n_s, n = A.shape
+    flat = A.reshape(n_t * n_s, n)
+    bread = np.linalg.pinv(flat.T @ flat)
+    g = np.einsum("tsa,ts->ta", A, r)  # one score per time step: stations of a step are not independent
+    return bread, g[np.any(g != 0.0, axis=1)]
+
+
+def hac_covariance(A: np.ndarray, r: np.ndarray, max_root: float = MAX_PREWHITEN_ROOT) -> np.ndarray:
     """Autocorrelation-consistent covariance of a least-squares estimate (the sandwich of the module
-    docstring, its middle pre-whitened: :func:`long_run_sum`).
+    docstring, its middle pre-whitened: :func:`long_run_sum`, its filter's roots capped at ``max_root``).
 
     Parameters
     ----------
@@ -183,17 +205,14 @@ def hac_covariance(A: np.ndarray, r: np.ndarray) -> np.ndarray:
         The design: per time step and station, the unknowns' coefficients.
     r : ndarray (n_t, n_s)
         The residual ``b − A W`` of the fitted estimate.
+    max_root : float
     """
-    n_t, n_s, n = A.shape
-    flat = A.reshape(n_t * n_s, n)
-    bread = np.linalg.pinv(flat.T @ flat)
-    g = np.einsum("tsa,ts->ta", A, r)  # one score per time step: stations of a step are not independent
-    rows = np.any(g != 0.0, axis=1)
-    return bread @ long_run_sum(g[rows]) @ bread
+    bread, g = _sandwich_parts(A, r)
+    return bread @ long_run_sum(g, max_root) @ bread
 
 
-def static_covariance(problem) -> tuple[np.ndarray, np.ndarray]:
-    """Moses' constant axle loads of a problem (N) and their HAC covariance (N²)."""
+def _moses_fit(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Moses' constant axle loads of a problem (N), its design ``A`` and residual ``r``."""
     on = problem.on[:, None, :]
     A = problem.H * on
     n_t, n_s, n_a = A.shape
@@ -203,7 +222,33 @@ def static_covariance(problem) -> tuple[np.ndarray, np.ndarray]:
     W, *_ = np.linalg.lstsq(flat[used], b[used], rcond=None)
     r = problem.R - np.einsum("tsa,a->ts", A, W)
     r[~np.any(A != 0, axis=2)] = 0.0  # samples no axle reaches carry no information on W
-    return W, hac_covariance(A, r)
+    return W, A, r
+
+
+def static_covariance(problem, max_root: float = MAX_PREWHITEN_ROOT) -> tuple[np.ndarray, np.ndarray]:
+    """Moses' constant axle loads of a problem (N) and their HAC covariance (N²), the pre-whitening
+    filter's roots capped at ``max_root`` (:data:`MAX_PREWHITEN_ROOT` for axles; the intervals of
+    sums of axles use :data:`MAX_PREWHITEN_ROOT_SUMS`, see :func:`static_covariances`)."""
+    W, A, r = _moses_fit(problem)
+    return W, hac_covariance(A, r, max_root)
+
+
+def static_covariances(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Moses' constant axle loads (N) and two HAC covariances (N²): for the axles' intervals (roots
+    capped at :data:`MAX_PREWHITEN_ROOT`) and for sums of axles, groups and gross weight
+    (:data:`MAX_PREWHITEN_ROOT_SUMS`); the sandwich's parts computed once."""
+    W, A, r = _moses_fit(problem)
+    bread, g = _sandwich_parts(A, r)
+    return (W, bread @ long_run_sum(g, MAX_PREWHITEN_ROOT) @ bread,
+            bread @ long_run_sum(g, MAX_PREWHITEN_ROOT_SUMS) @ bread)
+
+
+def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float) -> np.ndarray:
+    """The covariance (N²) a relative uncertainty ``u`` of the model's scale adds to weights ``W``:
+    ``u² W Wᵀ``. A scale error moves every axle of an event by the same factor, so it adds
+    ``(u·W_a)²`` to an axle's variance and ``(u·Σ W)²`` to a sum's (not ``Σ (u·W_a)²``)."""
+    w = np.asarray(weights_n, dtype=float)
+    return (model_uncertainty ** 2) * np.outer(w, w)
 
 
 def _interval(value: float, var: float) -> tuple[float, float]:
@@ -266,24 +311,27 @@ def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle]
     problem = best.problem if best.problem is not None else build_problem(
         model, [next(s for s in stations if s.name == n) for n in weigh_stations], meas, paths,
         replace(best_settings, influence=best.influence or "auto"), all_stations=stations)
-    W, C = static_covariance(problem)
+    _, C, C_sums = static_covariances(problem)
     W_best = np.array([ax.static_weight_n for ax in best.axles], dtype=float)
-    C = C + np.diag((model_uncertainty * W_best) ** 2)
+    scale = model_scale_covariance(W_best, model_uncertainty)
+    C, C_sums = C + scale, C_sums + scale
     out, start = [], 0
     for veh in vehicles:
         n = len(veh.paths)
         idx = np.arange(start, start + n)
         start += n
         w = W_best[idx]
-        c = C[np.ix_(idx, idx)]
+        c, c_sums = C[np.ix_(idx, idx)], C_sums[np.ix_(idx, idx)]
         groups = axle_groups(veh.axle_spacings_m)
         g_loads = np.array([w[list(g)].sum() for g in groups])
-        g_int = np.array([_interval(g_loads[k], c[np.ix_(list(g), list(g))].sum()) for k, g in enumerate(groups)])
+        # a group of one axle is that axle: its interval is the axle's
+        g_int = np.array([_interval(g_loads[k], (c if len(g) == 1 else c_sums)[np.ix_(list(g), list(g))].sum())
+                          for k, g in enumerate(groups)])
         gross = float(w.sum())
         out.append(VehicleWeights(
             axle_loads_n=w, axle_load_interval_n=np.array([_interval(w[a], c[a, a]) for a in range(n)]),
             groups=groups, group_loads_n=g_loads, group_load_interval_n=g_int, gross_weight_n=gross,
-            gross_weight_interval_n=_interval(gross, float(c.sum())),
+            gross_weight_interval_n=_interval(gross, float(c.sum() if n == 1 else c_sums.sum())),
             moses_axle_loads_n=np.array([moses.axles[i].static_weight_n for i in idx], dtype=float),
             moses_gross_weight_n=float(sum(moses.axles[i].static_weight_n for i in idx)),
             forces_n=np.stack([best.axles[i].identified_force_n for i in idx]),

@@ -9,7 +9,8 @@ standard deviations of the sample; for correlated noise (ρ = 0.8 per sample) th
 interval under-covers slightly on a record this short (about 600 informative samples), so the
 bound is looser, and the ordinary least-squares interval, which treats the samples as independent,
 is shown to fail (that is what the HAC estimate is for). Beyond the pre-whitening filter's cap
-(``MAX_PREWHITEN_ROOT`` = 0.9) the interval under-covers more: 0.82–0.87 at ρ = 0.9.
+(``MAX_PREWHITEN_ROOT`` = 0.82, chosen on traffic streams) the interval under-covers more:
+0.71–0.76 at ρ = 0.9 (0.82–0.87 with the cap of 0.9 it had before).
 """
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ import pytest
 from core import IdentificationSettings, Measurements, Station, build_problem, modal_model, presets
 from core.vehicles.kinematics import AxlePath, axle_paths
 from core.wim.record import StreamRecord
-from core.wim.weigh import EventVehicle, axle_groups, static_covariance, weigh_event
+from core.wim.weigh import (MAX_PREWHITEN_ROOT, MAX_PREWHITEN_ROOT_SUMS, Z95, EventVehicle, axle_groups,
+                            model_scale_covariance, static_covariance, static_covariances, weigh_event)
 
 W_TRUE = np.array([60e3, 90e3, 90e3])
 N_REAL = 300
@@ -78,7 +80,7 @@ def test_intervals_cover_95_percent_with_white_noise(problem):
 def test_intervals_stay_honest_with_correlated_noise_where_least_squares_is_not(problem):
     hac, ols = _coverage(problem, 0.8)
     assert np.all(ols < 0.6), ols  # independent samples assumed: the interval is far too narrow
-    assert np.all((hac >= 0.85) & (hac <= 0.99)), hac  # measured 0.88, 0.92, 0.91 (seed 1)
+    assert np.all((hac >= 0.85) & (hac <= 0.99)), hac  # measured 0.88, 0.91, 0.90 (seed 1, cap 0.82)
 
 
 def test_axle_groups_follow_the_spacings():
@@ -135,3 +137,46 @@ def test_an_event_with_more_axles_on_the_span_than_gauges_is_weighed_by_moses(sl
     for veh, truth in zip(out.vehicles, loads):
         assert veh.gross_weight_n == pytest.approx(sum(truth), rel=0.01)
         np.testing.assert_allclose(veh.moses_axle_loads_n, veh.axle_loads_n)
+
+
+def test_sums_of_axles_take_their_own_cap_and_the_model_scale_is_common_to_all_axles(slab, side_by_side):
+    """Axle intervals from the covariance capped at MAX_PREWHITEN_ROOT, the gross weight's from the one
+    capped at MAX_PREWHITEN_ROOT_SUMS; a model scale uncertainty u adds (u·W_a)² to an axle's variance
+    and (u·gross)² to the gross weight's (a scale error moves every axle alike), not Σ (u·W_a)²."""
+    assert MAX_PREWHITEN_ROOT_SUMS < MAX_PREWHITEN_ROOT
+    w = np.array([50e3, 80e3, 40e3])
+    S = model_scale_covariance(w, 0.02)
+    assert S.sum() == pytest.approx((0.02 * w.sum()) ** 2) and np.diag(S) == pytest.approx((0.02 * w) ** 2)
+    gauges, record, events, loads = side_by_side
+    rng = np.random.default_rng(3)
+
+    def red(n):  # AR(1) noise, ρ = 0.95 per sample: the fitted filter's root above both caps
+        e = rng.standard_normal(n)
+        for i in range(1, n):
+            e[i] = 0.95 * e[i - 1] + math.sqrt(1.0 - 0.95 ** 2) * e[i]
+        return 2e-6 * e
+
+    noisy = replace(record, channels={k: v + red(v.size) for k, v in record.channels.items()})
+    names = [g.name for g in gauges]
+    plain = weigh_event(slab, gauges, noisy, events, response="strain", weigh_stations=names)
+    scaled = weigh_event(slab, gauges, noisy, events, response="strain", weigh_stations=names, model_uncertainty=0.02)
+    for a, b in zip(plain.vehicles, scaled.vehicles):
+        var = lambda iv: ((iv[1] - iv[0]) / (2.0 * Z95)) ** 2  # noqa: E731
+        assert var(b.gross_weight_interval_n) - var(a.gross_weight_interval_n) == pytest.approx(
+            (0.02 * a.gross_weight_n) ** 2, rel=1e-6)
+        for k in range(2):
+            assert var(b.axle_load_interval_n[k]) - var(a.axle_load_interval_n[k]) == pytest.approx(
+                (0.02 * a.axle_loads_n[k]) ** 2, rel=1e-6)
+    # the widths come from the two caps: the axles' from the first covariance, the gross from the second
+    from core.identification import IdentificationSettings, Measurements, build_problem
+
+    t = noisy.time_s()
+    meas = Measurements(time_s=t, responses={n: np.asarray(noisy.channels[f"{n}.strain"]) for n in names})
+    paths = [replace(p, vehicle=iv) for iv, veh in enumerate(events) for p in veh.paths]
+    settings = IdentificationSettings(response="strain", stations=tuple(names), method="crossing", inertia="none")
+    problem = build_problem(slab, gauges, meas, paths, replace(settings, influence="static"))
+    _, C, C_sums = static_covariances(problem)
+    assert np.allclose(C, static_covariance(problem)[1]) and np.allclose(C_sums, static_covariance(
+        problem, MAX_PREWHITEN_ROOT_SUMS)[1])
+    # not ordered in general (the innovations left by a more strongly capped filter are wider)
+    assert abs(C_sums[:2, :2].sum() - C[:2, :2].sum()) > 0.05 * C[:2, :2].sum()
