@@ -69,7 +69,8 @@ def _cmd_simulate(args) -> int:
     progress = _Progress(f"{duration:g} s of traffic")
     try:
         record, truth = simulate_stream(bridge, installation, traffic, duration, sample_rate_hz=case.sample_rate,
-                                        settings=case.solver.to_core(), noise=noise, progress=progress)
+                                        settings=case.solver.to_core(), noise=noise, progress=progress,
+                                        temperature=case.temperature.to_core())
     finally:
         progress.close()
     elapsed = time.perf_counter() - started

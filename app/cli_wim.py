@@ -132,7 +132,7 @@ def study_stream(args) -> int:
     try:
         study = run_stream_study(installation, case.traffic.to_core(seed=args.seed), args.duration, seed=args.seed,
                                  noise=case.noise.to_core(args.seed, case.kinematics), setting=setting,
-                                 kinematics=kinds, progress=progress)
+                                 kinematics=kinds, progress=progress, temperature=case.temperature.to_core())
     finally:
         progress.close()
     from core import atomic_write

@@ -57,6 +57,7 @@ _MODULES: dict[str, tuple[str, ...]] = {
     "core.wim.record": ("StreamRecord", "HIT_DTYPE"),
     "core.wim.traffic": ("TrafficSpec",),
     "core.wim.stream": ("SensorNoise", "StreamTruth", "simulate_stream", "write_forces"),
+    "core.wim.temperature": ("TemperatureSpec",),
     "core.wim.formats": ("installation_channels", "read_stream", "write_stream", "iter_windows"),
     "core.wim.pipeline": ("weigh_record", "weigh_file", "weigh_windows", "merge_windows"),
     "core.wim.report": ("LegalLimits", "WIM_SCHEMA", "write_wim_outputs"),

@@ -94,7 +94,8 @@ def run_stream_task(data: dict, job_id: str, out_dir: str | None, cache_dir: str
         model = bridge_model(case.bridge.to_core(), cache_dir)
         record, truth = simulate_stream(model, installation, case.traffic.to_core(seed=seed), duration,
                                         sample_rate_hz=case.sample_rate, settings=case.solver.to_core(),
-                                        noise=case.noise.to_core(seed, case.kinematics), progress=Throttle(progress))
+                                        noise=case.noise.to_core(seed, case.kinematics), progress=Throttle(progress),
+                                        temperature=case.temperature.to_core())
     name = f"record.{fmt}"
     doc = truth.to_dict()
     doc["record"] = name

@@ -65,7 +65,7 @@ def run_stream_study_task(data: dict, out_dir: str | None, attachments: dict[str
         setting = StreamSetting() if data["setting"] == "realistic" else IDEALISED_STREAM
         study = run_stream_study(installation, case.traffic.to_core(seed=seed), duration, seed=seed,
                                  noise=case.noise.to_core(seed, case.kinematics), setting=setting, kinematics=kinds,
-                                 progress=Throttle(progress))
+                                 progress=Throttle(progress), temperature=case.temperature.to_core())
     files = {"result.json": json.dumps(study, allow_nan=False).encode(),
              "stream_accuracy.md": stream_markdown(study).encode()}
     summary = {kin: {"trucks": study[kin]["trucks"], "detected": study[kin]["detected"],

@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from core import Installation, Lane, SensorNoise, TrafficSpec, roughness_coefficient
+from core import CaseError, Installation, Lane, SensorNoise, TemperatureSpec, TrafficSpec, roughness_coefficient
 
 from .base import _Model
 from .bridge import BridgeSchema
@@ -160,6 +160,33 @@ class WimNoiseSchema(_Model):
                            seed=seed if self.seed is None else self.seed)
 
 
+class TemperatureSchema(_Model):
+    """The true bridge's stiffness following the deck's temperature over a simulated stream."""
+    __qualname__ = "StreamTemperature"  # the name the API and error messages use
+
+    stiffness_per_kelvin: float = Field(0.0, ge=-0.05, le=0.05, description="Relative change of the deck's "
+                                        "stiffness per kelvin (1/K; -0.003: 0.3 % softer per kelvin warmer); 0: the "
+                                        "stiffness stays as calibrated")
+    amplitude: float = Field(0.0, ge=0, le=40, description="Half the daily swing of the deck's temperature (K), on "
+                                                           "the gauges' drift cycle (noise.drift.period)")
+    offset: float = Field(0.0, ge=-60, le=60, description="The deck's temperature at the record's start minus its "
+                                                          "temperature at the calibration (K)")
+
+    @model_validator(mode="after")
+    def _bounded(self):
+        try:
+            self.to_core()
+        except CaseError as exc:
+            raise ValueError(f"{exc.field.removeprefix('temperature.')}: {exc.message}") from None
+        return self
+
+    def to_core(self) -> TemperatureSpec | None:
+        if self.stiffness_per_kelvin == 0.0:
+            return None
+        return TemperatureSpec(stiffness_per_kelvin=self.stiffness_per_kelvin, amplitude_k=self.amplitude,
+                               offset_k=self.offset)
+
+
 class WimCaseSchema(_Model):
     """A weigh-in-motion installation, and the traffic and noise of a simulated stream over it."""
     __qualname__ = "WimCase"  # the name the API and error messages use
@@ -171,6 +198,8 @@ class WimCaseSchema(_Model):
     identification: WimIdentificationSchema
     traffic: TrafficSchema = TrafficSchema()
     noise: WimNoiseSchema = WimNoiseSchema()
+    temperature: TemperatureSchema = Field(TemperatureSchema(), description="A simulated stream's bridge "
+                                           "stiffness following the deck's temperature (off by default)")
     solver: SolverSchema = SolverSchema()
     sample_rate: float = Field(500.0, gt=0, le=20000, description="The record's sampling rate (Hz); 1/sample_rate "
                                                                   "must be a whole number of solver time steps")

@@ -36,6 +36,7 @@ from ..vehicles.kinematics import axle_entry_exit_s, axle_paths
 from ..wim.installation import Installation
 from ..wim.pipeline import weigh_record
 from ..wim.stream import SensorNoise, simulate_stream
+from ..wim.temperature import TemperatureSpec
 from ..wim.traffic import TrafficSpec
 
 STREAM_SCHEMA = "axleload.stream_accuracy/1"
@@ -216,18 +217,23 @@ def stream_accuracy(truth, result: dict) -> dict:
 def run_stream_study(installation: Installation, traffic: TrafficSpec, duration_s: float, seed: int = 1,
                      noise: SensorNoise = SensorNoise(), setting: StreamSetting = StreamSetting(),
                      kinematics: tuple[str, ...] = ("detectors", "records"),
-                     progress: Callable[[float], None] | None = None) -> dict:
-    """Simulate a stream, weigh it with and without detectors, and score both (module docstring)."""
+                     progress: Callable[[float], None] | None = None,
+                     temperature: TemperatureSpec | None = None) -> dict:
+    """Simulate a stream, weigh it with and without detectors, and score both (module docstring).
+    ``temperature``: the true bridge's stiffness following the deck's temperature (the calibration is at
+    its reference temperature)."""
     truth = modal_model(dataclasses.replace(installation.bridge, damping_ratio=setting.truth_damping_ratio))
     traffic = replace(traffic, seed=seed)
     noise = replace(noise, seed=seed) if hasattr(noise, "seed") else noise
-    record, stream_truth = simulate_stream(truth, installation, traffic, duration_s, noise=noise)
+    record, stream_truth = simulate_stream(truth, installation, traffic, duration_s, noise=noise,
+                                           temperature=temperature)
     if progress is not None:
         progress(0.3)
     model, calib = _calibrated_model(truth, installation, setting, noise, seed)
     out = {"schema": STREAM_SCHEMA, "setting": {"description": setting.description, "duration_s": duration_s,
                                                 "seed": seed, "traffic": dataclasses.asdict(traffic),
-                                                "noise": dataclasses.asdict(noise)},
+                                                "noise": dataclasses.asdict(noise),
+                                                "temperature": stream_truth.settings["temperature"]},
            "calibration": None if calib is None else calib.to_dict()}
     for k, kin in enumerate(kinematics):
         inst = installation if kin == installation.kinematics else (

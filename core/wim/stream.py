@@ -13,8 +13,8 @@ road ahead of the bridge), so a vehicle's motion does not depend on when a simul
 clusters no vehicle is on the bridge or its run-up, and the bridge vibrates freely. Each cluster is
 simulated by :func:`core.simulation.solver.simulate` **starting from the bridge's state left by
 the previous one** (its free vibration carried through the gap by the integrator's own one-step map
-of each mode, :class:`_FreeVibration`), so that every vehicle meets the bridge as it is. A cluster
-longer than ``max_segment_s`` is cut into segments that carry the whole state (bridge and
+of each mode, :class:`~core.wim.free_vibration.FreeVibration`), so that every vehicle meets the
+bridge as it is. A cluster longer than ``max_segment_s`` is cut into segments that carry the whole state (bridge and
 vehicles) across each cut. Since the integrators are one-step methods, this is the same
 computation as a single coupled run over the whole record (``split=False``): the two agree to
 round-off (2e-13 of each channel's peak on a stream of two clusters in five segments; a test
@@ -27,7 +27,8 @@ the record: an hour is simulated segment by segment and written into the record'
 sampled from the solver's step at the record's rate (point samples: ``1/sample_rate`` must be a
 whole number of solver steps).
 
-Sensor noise, offsets and drift (:class:`SensorNoise`) are added last, in absolute units.
+Sensor noise, offsets and drift (:class:`SensorNoise`) are added last, in absolute units. The
+bridge's stiffness may follow its temperature over the record (:mod:`core.wim.temperature`).
 """
 from __future__ import annotations
 
@@ -45,8 +46,10 @@ from ..simulation.solver import InitialState, SolverSettings, simulate
 from ..vehicles.road import RoadProfile, generate_profile
 from ..vehicles.roughness import RoughnessSpec, roughness_coefficient
 from .formats import installation_channels
+from .free_vibration import FreeVibration, FreeVibrations
 from .installation import Installation
 from .record import StreamRecord, hits_array
+from .temperature import TemperatureSpec, TemperedModels, temperature_phase
 from .traffic import STRETCH_BEYOND_M, StreamVehicle, TrafficSpec, _sub_seed, draw_traffic
 
 TRUTH_SCHEMA = "axleload.stream-truth/1"
@@ -163,57 +166,6 @@ def stream_road(traffic: TrafficSpec, bridge_length_m: float, longest_wheelbase_
     return _RunUpProfile(base=generate_profile(spec, x_on - 1.0, x_off + 1.0), x_on=x_on, x_off=x_off)
 
 
-class _FreeVibration:
-    """The bridge alone, advanced by the integrator's own step map of each mode (exactly what the
-    solver computes while no wheel is on the deck), and its station records."""
-
-    def __init__(self, bridge: ModalModel, dt: float, integrator: str):
-        w2 = np.asarray(bridge.omegas, float) ** 2
-        c = 2.0 * np.asarray(bridge.damping_ratios, float) * np.asarray(bridge.omegas, float)
-        n = w2.size
-        a = np.zeros((n, 2, 2))
-        a[:, 0, 1] = 1.0
-        a[:, 1, 0] = -w2
-        a[:, 1, 1] = -c
-        eye = np.broadcast_to(np.eye(2), a.shape)
-        ha = dt * a
-        if integrator == "rk4":
-            h2 = ha @ ha
-            self.step = eye + ha + h2 / 2 + (h2 @ ha) / 6 + (h2 @ h2) / 24
-        else:  # average-acceleration Newmark = the trapezoidal rule on (q, q̇)
-            self.step = np.linalg.solve(eye - ha / 2, eye + ha / 2)
-        self.omega2, self.c2 = w2, c
-
-    def advance(self, y: np.ndarray, n_steps: int) -> np.ndarray:
-        """The state (n_modes, 2) = (q, q̇) ``n_steps`` later."""
-        if n_steps <= 0 or not y.any():
-            return y.copy()
-        return np.einsum("mij,mj->mi", np.linalg.matrix_power(self.step, int(n_steps)), y)
-
-    def samples(self, y: np.ndarray, first: int, stride: int, count: int, cutoff: float, block: int = 256):
-        """The states at steps ``first, first + stride, …`` (``count`` of them) from ``y`` at step 0, as
-        (q, q̇) arrays (count, n_modes); zero from where the state falls below ``cutoff``."""
-        q = np.zeros((count, y.shape[0]))
-        qd = np.zeros((count, y.shape[0]))
-        y = self.advance(y, first)
-        g = np.linalg.matrix_power(self.step, int(stride))
-        powers = np.empty((min(block, count),) + g.shape)
-        if powers.shape[0]:
-            powers[0] = np.eye(2)
-        for i in range(1, powers.shape[0]):
-            powers[i] = powers[i - 1] @ g
-        jump = powers[-1] @ g if powers.shape[0] else g
-        p00, p01, p10, p11 = (np.ascontiguousarray(powers[:, :, i, j]) for i in (0, 1) for j in (0, 1))
-        for start in range(0, count, block):
-            if np.max(np.abs(y), initial=0.0) <= cutoff:
-                break
-            m = min(block, count - start)
-            q[start:start + m] = p00[:m] * y[:, 0] + p01[:m] * y[:, 1]
-            qd[start:start + m] = p10[:m] * y[:, 0] + p11[:m] * y[:, 1]
-            y = np.einsum("mij,mj->mi", jump, y)
-        return q, qd
-
-
 @dataclass(frozen=True)
 class StreamTruth:
     """What a simulated stream really was.
@@ -316,7 +268,8 @@ def _decimation(settings: SolverSettings, sample_rate_hz: float) -> int:
 def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, duration_s: float,
                     sample_rate_hz: float = 500.0, settings: SolverSettings = SolverSettings(),
                     noise: SensorNoise = SensorNoise(), max_segment_s: float = 8.0, split: bool = True,
-                    progress: Callable[[float], None] | None = None) -> tuple[StreamRecord, StreamTruth]:
+                    progress: Callable[[float], None] | None = None,
+                    temperature: TemperatureSpec | None = None) -> tuple[StreamRecord, StreamTruth]:
     """Simulate a traffic stream over an installation: the record it makes, and the truth.
 
     Parameters
@@ -341,6 +294,8 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
         memory grows with the record: for short streams and tests).
     progress : callable, optional
         Called with the fraction of the record done.
+    temperature : TemperatureSpec, optional
+        The true bridge's stiffness following the deck's temperature (None: constant).
 
     Returns
     -------
@@ -362,7 +317,8 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
     # form, nor statically correct, the accelerometers' deflections and strains.
     solver_stations = [st for st, name in zip(stations, names) if not name.endswith(".acceleration")]
     out = _Assembly(model, names, stations, n_samples, k_dec, k_dec * dt, defl_rows, strain_rows)
-    free = _FreeVibration(model, dt, settings.integrator)
+    temps = TemperedModels(model, temperature, noise.drift_period_s, temperature_phase(noise.seed))
+    free_at = FreeVibrations(temps, dt, settings.integrator)  # the bridge alone, as stiff as at a step
     sim_settings = replace(settings, free_vibration_s=0.0)
     spans = [_Span(v, traffic.run_up_m, model.length_m, dt) for v in vehicles]
     spans.sort(key=lambda s: (s.k_in, s.vehicle.index))
@@ -379,6 +335,7 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
         if not active:  # a new cluster: the free vibration through the gap
             clusters += 1
             k_a = max(spans[i].k_in, k_state)
+            free = free_at(k_state)
             out.free(free, y, k_state, k_a, FREE_VIBRATION_CUTOFF * peak)
             y = free.advance(y, k_a - k_state)
             if np.max(np.abs(y), initial=0.0) <= FREE_VIBRATION_CUTOFF * peak:
@@ -397,7 +354,7 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
             end = max(end, s.k_out)
             i += 1
         segments += 1
-        res = _simulate_segment(model, seg, k_a, y, carried, road, solver_stations, sim_settings)
+        res = _simulate_segment(temps.at(k_a * dt), seg, k_a, y, carried, road, solver_stations, sim_settings)
         n_t = res.time_s.size
         if cut is not None and cut - k_a > n_t - 1:  # every vehicle has left by the cut: a cluster's end
             cut = None
@@ -421,11 +378,11 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
         else:
             active = []
             k_state = k_end + 1
-            y = free.advance(y, 1)
+            y = free_at(k_end).advance(y, 1)
         del res
         if progress is not None:
             progress(min(1.0, max(0.0, k_state * dt / duration_s)))
-    out.free(free, y, k_state, max(k_state, n_samples * k_dec), FREE_VIBRATION_CUTOFF * peak)
+    out.free(free_at(k_state), y, k_state, max(k_state, n_samples * k_dec), FREE_VIBRATION_CUTOFF * peak)
     channels = out.channels
     hits = _hits(vehicles, installation, noise, n_samples / sample_rate_hz)
     meta, drift = _add_noise(channels, names, 1.0 / sample_rate_hz, noise)
@@ -434,7 +391,8 @@ def simulate_stream(bridge, installation: Installation, traffic: TrafficSpec, du
             "lanes_y_m": [lane.y_m for lane in installation.lanes],
             "detector_positions_m": list(installation.detector_positions_m),
             "solver": {"time_step_s": dt, "integrator": settings.integrator},
-            "traffic": _plain(asdict(traffic)), "noise": asdict(noise), "max_segment_s": max_segment_s, "split": split}
+            "traffic": _plain(asdict(traffic)), "noise": asdict(noise), "max_segment_s": max_segment_s, "split": split,
+            "temperature": temps.summary()}
     truth = StreamTruth(vehicles=tuple(vehicles), t0_s=0.0, dt_s=1.0 / sample_rate_hz, n_samples=n_samples,
                         channels=meta, drift=drift, forces=out.forces(), clusters=clusters, segments=segments,
                         settings=info)
@@ -508,7 +466,7 @@ class _Assembly:
                 self._force.setdefault((v.index, ax.axle), []).append(
                     (a0, ax.true_force_n[np.arange(a0, a1) * self.k_dec - k_a], ax.static_load_n))
 
-    def free(self, free: _FreeVibration, y, k_from: int, k_to: int, cutoff: float) -> None:
+    def free(self, free: FreeVibration, y, k_from: int, k_to: int, cutoff: float) -> None:
         """Records of the free vibration from state ``y`` at step ``k_from`` over steps [k_from, k_to)."""
         s0, s1 = self._sample_range(k_from, k_to)
         if s1 <= s0 or not y.any():
@@ -567,8 +525,7 @@ def _hits(vehicles, installation: Installation, noise: SensorNoise, end_s: float
 
 def _add_noise(channels: dict, names, dt_s: float, noise: SensorNoise) -> tuple[dict, dict]:
     """Offsets, the strain drift and white noise added to every channel in place (module docstring)."""
-    common = np.random.default_rng(np.random.SeedSequence([noise.seed, 12]))
-    phase = float(common.uniform(-np.pi / 3, np.pi / 3))
+    phase = temperature_phase(noise.seed)
     period = noise.drift_period_s
     amp = noise.strain_drift_per_h / 3600.0 * period / (2 * np.pi)
     meta = {}
