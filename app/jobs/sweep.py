@@ -1,6 +1,7 @@
 """A grid of cases run as one job: ``POST /api/sweeps``, job kind ``sweep``.
 
-The grid is expanded (every case validated, confined and costed) before the job is stored; the job
+The grid is expanded (every case validated, confined and costed, on the plot worker when it sees the
+service's files: :func:`expand_grid`) before the job is stored; the job
 then waits for one of a few driver threads (one per worker, not one per sweep) that hands its cases to the
 workers in chunks
 (:mod:`app.jobs.sweep_run`). Its result is its table (``result.json``, schema
@@ -17,6 +18,7 @@ import json
 import logging
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -25,6 +27,7 @@ from core import presets
 from core import write_json_atomic
 
 from .. import budget, tasks
+from ..budget import Limits
 from ..errors import InputError, ServiceUnavailable, error_text
 from ..runner import JobCancelled, WorkerDied
 from ..schemas import CaseSchema, SweepSchema, clean_loc
@@ -161,36 +164,25 @@ class Sweep(JobKind):
                 raise InputError(f"grid.{path}", f"a value is nested deeper than {MAX_GRID_DEPTH} levels",
                                  loc=("grid", path))
         base = sweep.base.model_dump(mode="json")
-        cases = []
-        for combo in itertools.product(*values):
-            for seed in seeds:
-                case = copy.deepcopy(base)
-                for path, value in zip(paths, combo):
-                    try:
-                        presets.set_path(case, path, value, strict=True)
-                    except (KeyError, IndexError, ValueError, TypeError, AttributeError):
-                        raise InputError(f"grid.{path}", "this path does not exist in the base case",
-                                         loc=("grid", path)) from None
-                if seed is not None:
-                    case.setdefault("road", {})["seed"] = seed
-                    if case.get("identification") is not None:
-                        case["identification"].setdefault("noise", {})["seed"] = seed
-                label = ", ".join(f"{p}={_short(v)}" for p, v in zip(paths, combo))
-                try:
-                    model = CaseSchema.model_validate(case)
-                except ValidationError as exc:
-                    err = exc.errors()[0]
-                    where = ".".join(str(p) for p in clean_loc(err["loc"]))
-                    raise _grid_error(paths, f"case ({label}) is invalid: {where}: {err['msg']}") from None
-                try:
-                    # Confinement and costs apply to every expanded case: a grid may change the file.
-                    model = service.check_case(model)
-                except InputError as exc:
-                    if exc.field == "bridge.file" and not any(p.startswith("bridge") for p in paths):
-                        raise InputError("base.bridge.file", exc.message) from None
-                    raise _grid_error(paths, f"case ({label}) is invalid: {exc.field}: {exc.message}") from None
-                cases.append({"values": dict(zip(paths, combo)) | ({"seed": seed} if seed is not None else {}),
-                              "case": model.model_dump(mode="json")})
+        if not service.runner.shares_disk:  # (a cluster's workers cannot see the service's files to confine)
+            return expand_grid(base, paths, values, seeds, service)
+        # On the plot worker, not in the web process (1000 cases of 200 stations: seconds of CPU); this
+        # request's thread only waits.
+        future = service.plot_runner.submit(expand_grid_task, base, paths, values, seeds, str(service.modes_dir),
+                                            str(service.models_dir), service.limits.as_dict())
+        try:
+            future.result(timeout=service.settings.modal_timeout_s)
+        except FutureTimeout:
+            service.plot_runner.cancel(future)
+            raise ServiceUnavailable(f"checking the sweep's {n} cases took longer than "
+                                     f"{service.settings.modal_timeout_s:g} s (AXLELOAD_MODAL_TIMEOUT_S)") from None
+        except Exception:  # noqa: BLE001 - sorted out below
+            pass
+        cases, exc = service.outcome(future)
+        if isinstance(exc, (WorkerDied, JobCancelled)):
+            raise ServiceUnavailable(f"the sweep's cases could not be checked now ({exc}); submit it again")
+        if exc is not None:
+            raise exc
         return cases
 
     def _run(self, job_id: str, sweep: SweepSchema, cases: list[dict]) -> None:
@@ -383,3 +375,68 @@ class Sweep(JobKind):
             with self._lock:
                 self._case_locks.pop((job_id, index), None)
         return path
+
+
+class _CaseChecker:
+    """What :meth:`JobService.check_case` needs, on a worker: the service's directories and limits."""
+
+    def __init__(self, modes_dir: Path, models_dir: Path, limits: Limits):
+        self.modes_dir, self.models_dir, self.limits = modes_dir, models_dir, limits
+
+    def confine_bridge(self, bridge, field: str = "bridge"):
+        from ..service import JobService  # (the service imports the kinds of job)
+
+        return JobService.confine_bridge(self, bridge, field)
+
+    def confined(self, case: CaseSchema, prefix: str = "", touch: bool = True) -> CaseSchema:
+        from ..service import JobService
+
+        return JobService.confined(self, case, prefix, touch)
+
+    def check_case(self, case: CaseSchema, prefix: str = "", touch: bool = True) -> CaseSchema:
+        from ..service import JobService
+
+        return JobService.check_case(self, case, prefix, touch)
+
+
+def expand_grid_task(base: dict, paths: list[str], values: list[list], seeds: list, modes_dir: str, models_dir: str,
+                     limits: dict, progress=None) -> list[dict]:
+    """:func:`expand_grid` on a worker that sees the service's directories."""
+    return expand_grid(base, paths, values, seeds, _CaseChecker(Path(modes_dir), Path(models_dir), Limits(**limits)))
+
+
+def expand_grid(base: dict, paths: list[str], values: list[list], seeds: list, checker) -> list[dict]:
+    """Every case of a sweep's grid (a Cartesian product of ``values`` at ``paths``, then ``seeds``),
+    validated, confined and costed by ``checker`` (the service, or a :class:`_CaseChecker`); an
+    :class:`InputError` names the grid entry (or the base when the base itself is at fault)."""
+    cases = []
+    for combo in itertools.product(*values):
+        for seed in seeds:
+            case = copy.deepcopy(base)
+            for path, value in zip(paths, combo):
+                try:
+                    presets.set_path(case, path, value, strict=True)
+                except (KeyError, IndexError, ValueError, TypeError, AttributeError):
+                    raise InputError(f"grid.{path}", "this path does not exist in the base case",
+                                     loc=("grid", path)) from None
+            if seed is not None:
+                case.setdefault("road", {})["seed"] = seed
+                if case.get("identification") is not None:
+                    case["identification"].setdefault("noise", {})["seed"] = seed
+            label = ", ".join(f"{p}={_short(v)}" for p, v in zip(paths, combo))
+            try:
+                model = CaseSchema.model_validate(case)
+            except ValidationError as exc:
+                err = exc.errors()[0]
+                where = ".".join(str(p) for p in clean_loc(err["loc"]))
+                raise _grid_error(paths, f"case ({label}) is invalid: {where}: {err['msg']}") from None
+            try:
+                # Confinement and costs apply to every expanded case: a grid may change the file.
+                model = checker.check_case(model)
+            except InputError as exc:
+                if exc.field == "bridge.file" and not any(p.startswith("bridge") for p in paths):
+                    raise InputError("base.bridge.file", exc.message) from None
+                raise _grid_error(paths, f"case ({label}) is invalid: {exc.field}: {exc.message}") from None
+            cases.append({"values": dict(zip(paths, combo)) | ({"seed": seed} if seed is not None else {}),
+                          "case": model.model_dump(mode="json")})
+    return cases

@@ -101,3 +101,34 @@ def test_a_burst_of_submissions_is_costed_a_few_at_a_time_and_threads_are_bounde
     assert state["most"] == 2, state  # at most submission_slots at once (8 would run together without the gate)
     assert max(reads) < 0.5, reads  # (the burst takes 0.8 s: 8 × 0.2 s over 2 places)
     assert tokens == 4
+
+
+def test_a_large_sweep_is_expanded_on_a_worker_not_in_the_web_process(api, small_case):
+    import time
+
+    from app.jobs.sweep import expand_grid
+    from app.schemas import SweepSchema
+
+    base = small_case()
+    base["stations"] = [{"name": f"P{i}", "x": 0.5 + 0.055 * i, "y": 2.0 + (i % 4)} for i in range(200)]
+    base["identification"]["stations"] = ["P0"]
+    sweep = {"base": base, "grid": {"vehicles.0.speed": [5.0 + 0.01 * i for i in range(300)]}}
+    with api(executor="process", max_workers=1) as client:
+        service = client.app.state.service
+        parsed = SweepSchema.model_validate(sweep)
+        t0 = time.process_time()
+        expand_grid(parsed.base.model_dump(mode="json"), ["vehicles.0.speed"], [parsed.grid["vehicles.0.speed"]],
+                    [None], service)
+        in_process = time.process_time() - t0
+        t0 = time.process_time()
+        resp = client.post("/api/sweeps", json=sweep)
+        request_cpu = time.process_time() - t0
+        assert resp.status_code == 201, resp.text
+        assert client.get(f"/api/jobs/{resp.json()['id']}").json()["status"] in ("accepted", "running")
+        # An invalid case is still a 422 naming its grid entry (the worker's error comes back as it was).
+        bad = client.post("/api/sweeps", json={**sweep, "grid": {"vehicles.0.speed": [5.0, -1.0]}})
+        assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][:2] == ["body", "grid"], bad.text
+        client.delete(f"/api/jobs/{resp.json()['id']}")
+    print(f"expanding 300 cases of 200 stations: {in_process:.2f} s of CPU in process; the request took "
+          f"{request_cpu:.2f} s of the web process's CPU")
+    assert request_cpu < 0.5 * in_process, (request_cpu, in_process)
