@@ -20,11 +20,27 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from core import IdentificationSettings, Measurements, Station, build_problem, modal_model, presets
+from core import (
+    IdentificationSettings,
+    Measurements,
+    Station,
+    build_problem,
+    modal_model,
+    presets,
+)
 from core.vehicles.kinematics import AxlePath, axle_paths
 from core.wim.record import StreamRecord
-from core.wim.weigh import (MAX_PREWHITEN_ROOT, MAX_PREWHITEN_ROOT_SUMS, Z95, EventVehicle, axle_groups,
-                            model_scale_covariance, static_covariance, static_covariances, weigh_event)
+from core.wim.weigh import (
+    MAX_PREWHITEN_ROOT,
+    MAX_PREWHITEN_ROOT_SUMS,
+    Z95,
+    EventVehicle,
+    axle_groups,
+    model_scale_covariance,
+    static_covariance,
+    static_covariances,
+    weigh_event,
+)
 
 W_TRUE = np.array([60e3, 90e3, 90e3])
 N_REAL = 300
@@ -147,7 +163,7 @@ def test_sums_of_axles_take_their_own_cap_and_the_model_scale_is_common_to_all_a
     w = np.array([50e3, 80e3, 40e3])
     S = model_scale_covariance(w, 0.02)
     assert S.sum() == pytest.approx((0.02 * w.sum()) ** 2) and np.diag(S) == pytest.approx((0.02 * w) ** 2)
-    gauges, record, events, loads = side_by_side
+    gauges, record, events, _ = side_by_side
     rng = np.random.default_rng(3)
 
     def red(n):  # AR(1) noise, ρ = 0.95 per sample: the fitted filter's root above both caps
@@ -160,8 +176,11 @@ def test_sums_of_axles_take_their_own_cap_and_the_model_scale_is_common_to_all_a
     names = [g.name for g in gauges]
     plain = weigh_event(slab, gauges, noisy, events, response="strain", weigh_stations=names)
     scaled = weigh_event(slab, gauges, noisy, events, response="strain", weigh_stations=names, model_uncertainty=0.02)
+
+    def var(iv):
+        return ((iv[1] - iv[0]) / (2.0 * Z95)) ** 2
+
     for a, b in zip(plain.vehicles, scaled.vehicles):
-        var = lambda iv: ((iv[1] - iv[0]) / (2.0 * Z95)) ** 2  # noqa: E731
         assert var(b.gross_weight_interval_n) - var(a.gross_weight_interval_n) == pytest.approx(
             (0.02 * a.gross_weight_n) ** 2, rel=1e-6)
         for k in range(2):
