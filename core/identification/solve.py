@@ -82,6 +82,11 @@ class IdentificationResult:
     #: The identified forces' covariance, computed when first asked (:mod:`core.identification.uncertainty`).
     covariance: object = field(default=None, repr=False, compare=False)
 
+    @property
+    def groups(self) -> list[list[int]]:
+        """The axle groups of more than one axle (indices into :attr:`axles`): tandems, tridems."""
+        return [] if self.problem is None else groups_of(self.problem)
+
     def force_bands(self, model_uncertainty: float = 0.0, bias: bool = True):
         """Standard deviations (N) of each axle's identified force, (n_t, n_a), and of each group's total
         (``[(axles, (n_t,)), ...]``, groups of more than one axle), with the relative model uncertainty
@@ -90,7 +95,7 @@ class IdentificationResult:
         C = None if self.covariance is None else self.covariance()
         if C is None:
             return None
-        groups = groups_of(self.problem)
+        groups = self.groups
         F = np.stack([ax.identified_force_n for ax in self.axles], axis=1)
         axle, totals = band_std(C, F, groups, model_uncertainty, bias_scale(self.method) if bias else (0.0, 0.0))
         return axle, list(zip(groups, totals))

@@ -241,7 +241,8 @@ def _skill_fields(identified, true, static_load, mask) -> dict:
 def force_bands(ident, true_axles, length_m: float, axle_entries: list[dict]) -> dict:
     """Add each axle's 95 % band (``band``: ``low``, ``high``, N, null off the span) and, against
     ``true_axles``, its dynamic skill to the axle entries; return the identification block's ``bands``
-    (what they are) and ``groups`` (each group's total force, its band and skill)."""
+    (what they are; None for a method without bands) and ``groups`` (each group's total force, its band
+    (None without) and skill)."""
     from .metrics import on_span
 
     got = ident.force_bands(model_uncertainty_of(ident)[0]) if hasattr(ident, "force_bands") else None
@@ -258,11 +259,12 @@ def force_bands(ident, true_axles, length_m: float, axle_entries: list[dict]) ->
     out = {"bands": None if got is None else {"level": 0.95, "method": BAND_METHOD.get(ident.method, ident.method),
                                               "model_uncertainty": u, "model_uncertainty_source": source}}
     groups = []
-    for g, std in ([] if got is None else got[1]):
+    pairs = got[1] if got is not None else [(g, None) for g in getattr(ident, "groups", [])]
+    for g, std in pairs:
         total = np.sum([F[a] for a in g], axis=0)
         row = {"vehicle": ident.axles[g[0]].vehicle, "axles": [ident.axles[a].axle for a in g],
-               "identified_force": _listed(total), "band": {"low": _listed(total - Z95 * std),
-                                                            "high": _listed(total + Z95 * std)}}
+               "identified_force": _listed(total), "band": None if std is None else
+               {"low": _listed(total - Z95 * std), "high": _listed(total + Z95 * std)}}
         if on is not None:
             true_total = np.sum([np.asarray(true_axles[a].true_force_n, dtype=float) for a in g], axis=0)
             row["true_force"] = true_total.tolist()

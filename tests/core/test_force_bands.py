@@ -134,7 +134,8 @@ def test_skill_of_a_constructed_identification():
     assert np.isclose(fields["error_identified_percent"], fields["error_constant_percent"] / 2)
 
 
-def test_result_carries_each_group_totals_band_and_skill():
+def _truck_case(method: str):
+    """A truck of the study's population with a group of axles, alone on the idealised setting's slab."""
     from core.cases.case import Case
     from core.studies.accuracy import baseline_setting, study_trucks
     from core.vehicles.roughness import RoughnessSpec
@@ -143,7 +144,21 @@ def test_result_carries_each_group_totals_band_and_skill():
     truck = next(t for t in study_trucks(10, seed=7) if any(len(g) > 1 for g in t.groups))
     case = Case(bridge=setting.bridge, vehicles=(truck.core_vehicle(),),
                 road=RoughnessSpec(phi0_m3=setting.roughness_m3, seed=truck.road_seed), stations=setting.stations,
-                settings=setting.solver, identification=setting.settings)
+                settings=setting.solver, identification=replace(setting.settings, method=method))
+    return case, truck
+
+
+def test_moses_result_has_group_totals_and_skill_without_bands():
+    case, truck = _truck_case("moses")
+    doc = core.run_case(case).to_dict()
+    assert doc["identification"]["bands"] is None and all("band" not in ax for ax in doc["axles"])
+    groups = doc["identification"]["groups"]
+    assert [g["axles"] for g in groups] == [list(g) for g in truck.groups if len(g) > 1]
+    assert all(g["band"] is None and g["dynamic_skill"] is not None for g in groups)
+
+
+def test_result_carries_each_group_totals_band_and_skill():
+    case, truck = _truck_case("crossing")
     result = core.run_case(case)
     doc = result.to_dict()
     json.dumps(doc, allow_nan=False)
