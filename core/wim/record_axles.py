@@ -36,6 +36,10 @@ MIN_AXLE_SHARE, MIN_AXLE_LOAD_N = 0.25, 1000.0
 #: heaviest within the longest axle spacing, or below this share of the lane's heaviest (another
 #: lane's axle seen across the deck).
 MIN_LANE_SHARE = 0.04
+#: Before a lane's entries are split into vehicles, an entry whose feature is below this share of
+#: another's within this distance (m, an axle group's reach) is dropped: a wiggle of the entry gauge
+#: beside a group's axles (whose features are alike), which a fit may lend a quarter of their load.
+HEIGHT_SHARE, GROUP_REACH_M = 0.2, 2.5
 #: Axles closer than this (m) are one (the larger entry kept).
 MIN_AXLE_SPACING_M = 1.0
 #: Every how many samples the speed search and the refinement read the records.
@@ -281,7 +285,8 @@ def _keep_heavy(trials: list[dict], loads: list[np.ndarray], share: float,
 
     With ``reach_m`` (a lane's entries before they are split into vehicles, which may hold a light
     truck and a heavy one) the share is of the heaviest axle within that distance (at the trial's
-    speed), and of :data:`MIN_LANE_SHARE` of the trial's heaviest."""
+    speed), and of :data:`MIN_LANE_SHARE` of the trial's heaviest; an entry whose feature is below
+    :data:`HEIGHT_SHARE` of one within :data:`GROUP_REACH_M` is dropped too."""
     out, changed = [], False
     for tr, w in zip(trials, loads):
         top = np.max(w, initial=0.0)
@@ -290,6 +295,9 @@ def _keep_heavy(trials: list[dict], loads: list[np.ndarray], share: float,
             near = np.abs(t[:, None] - t[None, :]) * tr["v"] <= reach_m
             local = np.max(np.where(near, w[None, :], -np.inf), axis=1)
             ok = (w >= share * local) & (w >= MIN_LANE_SHARE * top) & (w >= MIN_AXLE_LOAD_N)
+            h = np.asarray(tr.get("heights", np.ones(t.size)), dtype=float)
+            group = np.abs(t[:, None] - t[None, :]) * tr["v"] <= GROUP_REACH_M
+            ok &= h >= HEIGHT_SHARE * np.max(np.where(group, h[None, :], -np.inf), axis=1)
         else:
             ok = (w >= share * top) & (w >= MIN_AXLE_LOAD_N)
         changed |= not ok.all()
@@ -309,6 +317,25 @@ def _search_speeds(search: _RecordsFit, trials: list[dict], speed_range, sweeps:
     for _ in range(sweeps):
         for k in range(len(trials)):
             trials[k]["v"] = search.best_speed(trials, k, speed_range)
+
+
+def _vehicle_speeds(search: _RecordsFit, trials: list[dict], speed_range, max_spacing: float) -> list[dict]:
+    """The trials split into vehicles (:func:`_split`) at their speeds; where one split, the speed of
+    each part of more than one axle searched again (:func:`_search_speeds`, once round).
+
+    A lane's entries as one trial hold every vehicle of that lane in the window at one speed: with
+    two trucks of different speeds, the loads at that speed are wrong for one of them (a tridem's
+    axles fitted light or negative and dropped), so axles are judged only at each vehicle's speed;
+    for the same reason entries closer than :data:`MIN_AXLE_SPACING_M` are merged only at each
+    part's own speed (at a wrong one a tridem's are). Runs are cut here only at gaps: a run longer
+    than a vehicle is split (:func:`core.wim.axles.split_long`) once its light axles are dropped."""
+    parts = [part for tr in trials for part in _split(tr, tr["v"], max_spacing, merge=False, whole=True)]
+    if len(parts) == len(trials):
+        return trials
+    for k, part in enumerate(parts):
+        if len(part["peaks"]) > 1:
+            part["v"] = search.best_speed(parts, k, speed_range)
+    return [merged for part in parts for merged in _split(part, part["v"], math.inf, whole=True)]
 
 
 def _refined(fit: _RecordsFit, trials: list[dict], speed_range, max_spacing: float, bands, width: float,
@@ -409,15 +436,16 @@ def _light_vehicle(fit: _RecordsFit, trials: list[dict], weigh_rows: list[int], 
     return best
 
 
-def _split(trial: dict, v: float, max_spacing: float) -> list[dict]:
+def _split(trial: dict, v: float, max_spacing: float, merge: bool = True, whole: bool = False) -> list[dict]:
     """A lane's entries split into vehicles where consecutive ones are more than ``max_spacing``
-    apart, after merging those closer than :data:`MIN_AXLE_SPACING_M` (the larger kept), and runs
-    longer than one vehicle split by :func:`core.wim.axles.split_long`."""
+    apart, after merging those closer than :data:`MIN_AXLE_SPACING_M` (the larger kept; not with
+    ``merge`` False), and runs longer than one vehicle split by :func:`core.wim.axles.split_long`
+    (not with ``whole``)."""
     peaks = np.asarray(trial["peaks"], dtype=float)
     heights = np.asarray(trial.get("heights", np.ones(peaks.size)), dtype=float)
     keep = [0] if peaks.size else []
     for i in range(1, peaks.size):
-        if (peaks[i] - peaks[keep[-1]]) * v < MIN_AXLE_SPACING_M:
+        if merge and (peaks[i] - peaks[keep[-1]]) * v < MIN_AXLE_SPACING_M:
             if heights[i] > heights[keep[-1]]:
                 keep[-1] = i
         else:
@@ -425,7 +453,8 @@ def _split(trial: dict, v: float, max_spacing: float) -> list[dict]:
     peaks, heights = peaks[keep], heights[keep]
     cuts = np.flatnonzero(np.diff(peaks) * v > max_spacing) + 1
     return [dict(trial, peaks=p[part], heights=h[part], v=v)
-            for p, h in zip(np.split(peaks, cuts), np.split(heights, cuts)) for part in split_long((p - p[0]) * v)]
+            for p, h in zip(np.split(peaks, cuts), np.split(heights, cuts))
+            for part in ([slice(None)] if whole else split_long((p - p[0]) * v))]
 
 
 def axles_from_records(window: StreamRecord, installation: Installation, model=None, track_m: float | None = 1.8,
@@ -517,6 +546,7 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
                "v": float(np.sqrt(np.prod(speed_range)))} for lane, peaks in sorted(entries.items()) if peaks.size]
     for _ in range(2):
         _search_speeds(search, trials, speed_range, 2 if len(trials) > 1 else 1)
+        trials = _vehicle_speeds(search, trials, speed_range, max_axle_spacing_m)
         trials, changed = _keep_heavy(trials, search.axle_loads(trials), MIN_AXLE_SHARE, max_axle_spacing_m)
         if not changed:
             break

@@ -1,0 +1,53 @@
+"""Axles and speed from the records (core.wim.record_axles): constructed records that failed.
+
+The records are built by ``build_record`` of ``test_wim_events.py`` (the engine's simulation of
+each cluster of vehicles, noise, offsets and drift added), as in ``test_wim_axles.py``.
+"""
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from core.vehicles.traffic import LANES_Y_M, core_vehicle, truck_vehicle
+from core.wim.events import find_vehicles
+
+records = SimpleNamespace(**runpy.run_path(str(Path(__file__).with_name("test_wim_events.py")),
+                                           run_name="wim_test_records"))
+
+
+def _truck(loads_kn, spacings_m, speed_m_s: float, lane: int, arrival_s: float, wander_m: float = 0.1):
+    """A truck of ``lane`` whose front axle is at x = 0 at ``arrival_s`` of its cluster's clock."""
+    v = truck_vehicle(np.asarray(loads_kn) * 1e3, spacings_m, speed_m_s, LANES_Y_M[lane] + wander_m,
+                      start_position_m=-speed_m_s * arrival_s)
+    return core_vehicle(v), "truck", lane
+
+
+@pytest.fixture(scope="module")
+def fast_tridem_then_slow_truck():
+    """Lane 0: a 5-axle truck with a tridem (1.31 m) at 26.6 m/s, a 3-axle truck at 13.7 m/s
+    arriving 2.15 s after it (both in one event window). As on the stream study's seed 4 (t = 231 s),
+    where the lane's entries, searched as one vehicle, got a speed between the two (14 m/s): the
+    tridem's entries, 0.05 s apart, were merged as closer than 1 m at that speed and its axles fitted
+    light and dropped; the truck was found with 2 axles (then 4, 1.3 m off, with the speed right).
+    Found now with its 5 axles, the speed within 2 % and the wheelbase within 0.15 m (the tridem's
+    middle axle within 0.3 m: 0.21 m off on the clean record, 0.26 m with noise, a limit)."""
+    inst = records.default_installation("records")
+    cluster = [_truck((68, 105, 61, 61, 60), (3.94, 7.47, 1.31, 1.31), 26.6, 0, 0.4),
+               _truck((79, 102, 98), (4.59, 1.35), 13.7, 0, 2.55)]
+    return inst, records.build_record(inst, [(1.0, cluster, 1)], 8.0, road="good")
+
+
+@pytest.mark.parametrize("which", ["clean", "record"])
+def test_two_trucks_of_a_lane_at_different_speeds_keep_their_axles(fast_tridem_then_slow_truck, which):
+    inst, built = fast_tridem_then_slow_truck
+    found = [v for e in find_vehicles(getattr(built, which), inst) for v in e.vehicles if v.kind == "truck"]
+    assert len(found) == 2
+    for v, t in zip(sorted(found, key=lambda v: v.arrival_s), built.truth):
+        assert v.n_axles == len(t.spacings_m) + 1
+        assert abs(v.speed_m_s / t.speed_m_s - 1) < 0.02
+        assert abs(sum(v.spacings_m) - sum(t.spacings_m)) < 0.15  # the wheelbase
+        assert np.all(np.abs(np.array(v.spacings_m) - t.spacings_m) < 0.3)  # a tridem's middle axle: 0.2-0.26 m off
