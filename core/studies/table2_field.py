@@ -98,9 +98,11 @@ def _calibrations(truth, truth_spec, case, settings, kin, cache_dir, memo: dict)
 def _row_errors(name: str, seed: int, cache_dir=None, memo: dict | None = None) -> dict:
     """Per column, the axles' errors (%) and skills, and the calibrations, of one preset at one seed."""
     from .accuracy import DETECTORS_M
-    from .table2 import _case_dict, _seeded
 
-    case = presets.case_from_dict(_seeded(_case_dict(name), seed))
+    case_dict = presets.preset(name)
+    case_dict["road"]["seed"] = seed  # the road and noise seeds, as Table 2's rows
+    case_dict["identification"].setdefault("noise", {})["seed"] = seed
+    case = presets.case_from_dict(case_dict)
     truth_spec = field_truth(case.bridge)
     truth = modal_model(truth_spec, cache_dir=cache_dir)
     ident = case.identification
