@@ -68,7 +68,9 @@ def study_markdown(study: dict, command: str = "") -> str:
         if up:
             lines.append(f"Supports updated first: {100 * up['moment_reduction']:.1f} % of a central load's mid-span "
                          f"moment taken by the ends (k_r = {up['support_rotational_stiffness']:.4g} N·m/rad per m), "
-                         f"residual {up['residual_before_percent']:.2f} % pinned → {up['residual_percent']:.2f} %.")
+                         + ("" if not up.get("segment") else "and a stiffness segment {start_m:g}–{end_m:g} m × "
+                            "{factor:.3f}, ".format(**up["segment"]))
+                         + f"residual {up['residual_before_percent']:.2f} % pinned → {up['residual_percent']:.2f} %.")
     return "\n".join(lines) + "\n"
 
 
