@@ -10,14 +10,15 @@ supported edges (:mod:`core.bridge.restraint`), is found by minimising the calib
 the misfit of the calibration records by the model's best-scaled static response to the weighed
 truck, both low-passed at :data:`LOWPASS_FRACTION` of the model's first frequency (0.9 Hz on the
 field setting's model). The cut is well below the calibration's own (half the first frequency):
-what passes it is the crossing's quasi-static response, not the truck's body bounce (about 2 Hz)
-that dominates the residual above; on the field setting's calibration runs (road seeds 5, 10 007
-and 10 008) a stiffening segment at 2–4 m fitted better than the softened zone at half the first
-frequency and worse at a tenth, where the truth's own shape fits best of all. The parameter searched is the end restraint's share ``r`` of a central load's
-mid-span moment on the equivalent beam (:func:`~core.bridge.fe_beam.rotational_stiffness_for_moment_reduction`,
-``0 ≤ r ≤`` :data:`MAX_REDUCTION`), bounded and of the order of one, by a bounded scalar search
-(golden section with parabolic steps, to :data:`TOLERANCE` in ``r``); the other factors then come from
-:func:`~core.field.model.calibrate` on the updated model.
+what passes it is the crossing's quasi-static response, not the calibration truck's body bounce and
+pitch (1.4 and 1.6 Hz), which dominate the residual above; on the field setting's calibration runs
+(road seeds 5, 10 007 and 10 008) a stiffening segment at 2–4 m fitted better than the softened
+zone at half the first frequency and worse at a tenth, where the truth's own shape fits best of
+all. The parameter searched is the end restraint's share ``r`` of a central load's mid-span moment
+on the equivalent beam (:func:`~core.bridge.fe_beam.rotational_stiffness_for_moment_reduction`,
+``0 ≤ r ≤`` :data:`MAX_REDUCTION`), bounded and of the order of one, by a 10-point scan and a
+bounded scalar search (golden section with parabolic steps, to :data:`TOLERANCE` in ``r``); the
+other factors then come from :func:`~core.field.model.calibrate` on the updated model.
 
 **A stiffness segment.** A deck cracked or stiffened in part has another shape again, which no end
 restraint expresses. After the support search, one segment of the span may take its own bending
@@ -26,8 +27,9 @@ partitions of the span into :data:`SEGMENT_PARTITIONS` equal parts (3, 4 and 6: 
 segments, which need not contain the true zone) is scanned over :data:`FACTOR_GRID`, the best one
 refined jointly with ``r`` (Nelder–Mead on ``(r, ln f)``); it is kept only when it lowers the
 residual by at least :data:`MIN_GAIN` of the support-only residual (else the model has no segment:
-a noisy residual is not read as a zone). The partitions, the grid and the gain were set on the field
-setting's calibration run of population seed 7 (road seed 10 007), not on a reported seed.
+a noisy residual is not read as a zone). The partitions, the grid, the gain and the cut were set on
+the field setting's calibration runs of road seeds 5, 10 007 and 10 008 (population seeds 7 and 8),
+not on a reported seed.
 
 What it cannot correct: a shape outside these parameters (two zones, a bearing's own stiffness, the
 mesh), and the part of the calibration records that is not static (the truck's own dynamic load
