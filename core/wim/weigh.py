@@ -160,6 +160,8 @@ MAX_PREWHITEN_ROOT = 0.82
 #: so one cap cannot serve both: at 0.82 the gross intervals covered 98.5 % of the 197 trucks of
 #: seeds 101 and 102 with |error| < σ for 85 % (not 68 %), groups 99.4 % of 162; at 0.65 the gross
 #: intervals covered 96.4 % (|error| < σ for 70 %) and the groups 95.7 %, at 0.9 99.0 % and 99.4 %.
+#: On the reported hours (seeds 1, 2), checked once after, the gross intervals under-cover (89.0 %,
+#: 83.5 %): their trucks share a +0.6 % bias no event's residual shows (docs/method.md).
 MAX_PREWHITEN_ROOT_SUMS = 0.65
 
 
