@@ -66,7 +66,7 @@ class Settings(BaseSettings):
                                      "results, a large result as CSV) are sent uncompressed")
     web_threads: int = Field(6, ge=2, le=64, description="Threads of the web process that run requests (synchronous "
                                                         "routes, file downloads); more requests wait for one")
-    submission_slots: int = Field(2, ge=1, le=64, description="Submissions (JSON POST, PUT, PATCH) validated and costed "
+    submission_slots: int = Field(1, ge=1, le=64, description="Submissions (JSON POST, PUT, PATCH) validated and costed "
                                                              "at once; more wait, holding no thread")
     page_size_limit: int = Field(200, ge=1, le=10_000, description="Largest page of GET /api/jobs")
     modal_timeout_s: float = Field(120.0, gt=0, description="Longest /api/bridges request, waiting for the plot "

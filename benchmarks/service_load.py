@@ -96,7 +96,8 @@ def _doc(report: dict, command: str) -> None:
         f"{load:.1f} on {os.cpu_count()} cores shared with other work): {report['clients']} clients submitting "
         f"{report['submissions']} small jobs (the paper's baseline on a 12 × 8 mesh) as fast as answered, one "
         f"client polling status at up to {report['poll_hz']:g} requests/s meanwhile, process pool of 2 workers, "
-        "SQLite.",
+        "SQLite, default settings but `AXLELOAD_MAX_QUEUED_PER_CLIENT` (set to the number of submissions: every "
+        "request comes from 127.0.0.1, one client to that limit).",
         "",
         "| Figure | Target | Measured |",
         "|---|---|---|",
