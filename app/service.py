@@ -472,6 +472,7 @@ class JobService:
                 pending = self._futures.get(job_id)
             for f in pending if isinstance(pending, list) else [pending] if pending is not None else []:
                 self.runner.cancel(f)
+            self.disk.release(job_id)  # (it writes no more; what it wrote is counted until it is deleted)
             return "dismissed", self.store.get(job_id)
         job = self._require(job_id)
         # The files first: on a full disk their space is what lets the store's own write succeed.

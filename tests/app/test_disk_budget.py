@@ -85,11 +85,13 @@ def test_a_job_over_the_whole_budget_and_a_budget_held_by_queued_jobs_are_507s(a
         detail = third.json()["detail"]
         assert "AXLELOAD_MAX_DATA_BYTES" in detail and "estimated" in detail and "DELETE /api/jobs" in detail
         assert client.get("/api/jobs").json()["total"] == 2
-        # DELETE (a dismissal of the unfinished jobs, then their deletion) gives the room back.
-        for job in (first, second.json()["id"]):
-            assert client.delete(f"/api/jobs/{job}").status_code == 200
-            wait_job(client, job)
-            assert client.delete(f"/api/jobs/{job}").status_code == 204
+        # DELETE (a dismissal of the unfinished jobs, then their deletion) gives the room back at once.
+        assert client.delete(f"/api/jobs/{second.json()['id']}").status_code == 200
+        assert client.get("/api/health").json()["disk"]["held_bytes"] == estimate
+        assert client.post("/api/jobs", json=slow).status_code == 201  # its room taken again
+        for job in [j["id"] for j in client.get("/api/jobs").json()["items"]]:
+            if client.delete(f"/api/jobs/{job}").status_code == 200:  # dismissed (it had not finished)
+                assert client.delete(f"/api/jobs/{job}").status_code == 204  # deleted
         assert client.get("/api/health").json()["disk"]["held_bytes"] == 0
         again = client.post("/api/jobs", json=slow)
         assert again.status_code == 201, again.text
@@ -145,6 +147,7 @@ def test_a_real_full_tmpfs_data_directory(small_case, wait_job, tmp_path):
             ballast = _fill(mnt, 0)
             assert os.statvfs(mnt).f_bavail < 16
             first = client.delete(f"/api/jobs/{done}")
+            print(f"DELETE on the full tmpfs: {first.status_code}")
             assert first.status_code in (204, 507), first.text
             assert not (mnt / "jobs" / done).exists()
             assert os.statvfs(mnt).f_bavail * os.statvfs(mnt).f_frsize > 1_000_000
