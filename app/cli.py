@@ -525,8 +525,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "truth, wander included (to compare with the idealised problem; refused by 'field')")
     p.add_argument("--calibration", choices=["scale", "supports"], default=None,
                    help="accuracy: calibrate the model's stiffness, mass and damping factors (default 'scale'), or "
-                        "first its supports' rotational stiffness by model updating ('supports', which corrects "
-                        "the shape of a partly fixed bridge), then those factors")
+                        "first its shape by model updating ('supports': the supports' rotational stiffness and, "
+                        "where it lowers the residual, one segment's stiffness), then those factors")
     p.add_argument("-o", "--output", required=True, help="directory for accuracy.json, accuracy.csv, accuracy.md "
                                                          "(stream: stream_accuracy.json, stream_accuracy.md)")
     add_executor_options(p)
