@@ -150,19 +150,16 @@ def _bartlett_sum(u: np.ndarray) -> np.ndarray:
 #: the innovations' variance by up to ``1/(1 − root)²``, and on an event's few hundred samples of
 #: vibration a fitted root near 1 makes that explode. The scores of an event sampled at hundreds of
 #: hertz are smooth, so the fitted root is nearly always above the cap and the cap sets the width.
-#: Chosen on simulated traffic streams of seeds 101 and 102 (1200 s each, 95 and 102 trucks, 764
-#: single axles; not the seeds reported in docs/accuracy.md), with detectors: at 0.82 the axles'
-#: intervals covered 95.5 % of the true axle loads (|error| < σ for 68 %); at 0.9 (the value before)
-#: 98.8 % (86 %), at 0.6 84.6 %.
-MAX_PREWHITEN_ROOT = 0.82
-#: The same cap for the intervals of sums of axles (groups and gross weight). The axles' errors are
-#: more negatively correlated (load passed between axles) than the capped filter's covariance says,
-#: so one cap cannot serve both: at 0.82 the gross intervals covered 98.5 % of the 197 trucks of
-#: seeds 101 and 102 with |error| < σ for 85 % (not 68 %), groups 99.4 % of 162; at 0.65 the gross
-#: intervals covered 96.4 % (|error| < σ for 70 %) and the groups 95.7 %, at 0.9 99.0 % and 99.4 %.
-#: On the reported hours (seeds 1, 2), checked once after, the gross intervals under-cover (89.0 %,
-#: 83.5 %): their trucks share a +0.6 % bias no event's residual shows (docs/method.md).
-MAX_PREWHITEN_ROOT_SUMS = 0.65
+#: 0.9, chosen on 300 s and 400 s streams of seeds 101 and 102. Recalibrated on 1200 s of each
+#: (detectors, 197 trucks, 764 axles), 0.82 for axles and 0.65 for sums gave 95.5 % and 96.4 %
+#: there, but on the reported hours (seeds 1, 2, checked once) the gross intervals covered 89.0 %
+#: and 83.5 % (a +0.6 % bias shared by those hours' trucks), and from the records (seed 101) 60 %
+#: against 90.5 % at 0.9: not adopted (docs/method.md, "95 % intervals").
+MAX_PREWHITEN_ROOT = 0.9
+#: The cap for the intervals of sums of axles (groups and gross weight), which may be set apart from
+#: the axles' (the axles' errors are more negatively correlated than the capped filter's covariance
+#: says, docs/method.md); the same for now.
+MAX_PREWHITEN_ROOT_SUMS = 0.9
 
 
 def long_run_sum(g: np.ndarray, max_root: float = MAX_PREWHITEN_ROOT) -> np.ndarray:
@@ -241,8 +238,10 @@ def static_covariances(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     (:data:`MAX_PREWHITEN_ROOT_SUMS`); the sandwich's parts computed once."""
     W, A, r = _moses_fit(problem)
     bread, g = _sandwich_parts(A, r)
-    return (W, bread @ long_run_sum(g, MAX_PREWHITEN_ROOT) @ bread,
-            bread @ long_run_sum(g, MAX_PREWHITEN_ROOT_SUMS) @ bread)
+    C = bread @ long_run_sum(g, MAX_PREWHITEN_ROOT) @ bread
+    if MAX_PREWHITEN_ROOT_SUMS == MAX_PREWHITEN_ROOT:
+        return W, C, C
+    return W, C, bread @ long_run_sum(g, MAX_PREWHITEN_ROOT_SUMS) @ bread
 
 
 def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float) -> np.ndarray:

@@ -9,8 +9,8 @@ standard deviations of the sample; for correlated noise (ρ = 0.8 per sample) th
 interval under-covers slightly on a record this short (about 600 informative samples), so the
 bound is looser, and the ordinary least-squares interval, which treats the samples as independent,
 is shown to fail (that is what the HAC estimate is for). Beyond the pre-whitening filter's cap
-(``MAX_PREWHITEN_ROOT`` = 0.82, chosen on traffic streams) the interval under-covers more:
-0.71–0.76 at ρ = 0.9 (0.82–0.87 with the cap of 0.9 it had before).
+(``MAX_PREWHITEN_ROOT`` = 0.9) the interval under-covers more: 0.82–0.87 at ρ = 0.9 (0.71–0.76
+with a cap of 0.82).
 """
 from __future__ import annotations
 
@@ -31,7 +31,6 @@ from core import (
 from core.vehicles.kinematics import AxlePath, axle_paths
 from core.wim.record import StreamRecord
 from core.wim.weigh import (
-    MAX_PREWHITEN_ROOT,
     MAX_PREWHITEN_ROOT_SUMS,
     Z95,
     EventVehicle,
@@ -96,7 +95,7 @@ def test_intervals_cover_95_percent_with_white_noise(problem):
 def test_intervals_stay_honest_with_correlated_noise_where_least_squares_is_not(problem):
     hac, ols = _coverage(problem, 0.8)
     assert np.all(ols < 0.6), ols  # independent samples assumed: the interval is far too narrow
-    assert np.all((hac >= 0.85) & (hac <= 0.99)), hac  # measured 0.88, 0.91, 0.90 (seed 1, cap 0.82)
+    assert np.all((hac >= 0.85) & (hac <= 0.99)), hac  # measured 0.88, 0.92, 0.91 (seed 1)
 
 
 def test_axle_groups_follow_the_spacings():
@@ -156,10 +155,9 @@ def test_an_event_with_more_axles_on_the_span_than_gauges_is_weighed_by_moses(sl
 
 
 def test_sums_of_axles_take_their_own_cap_and_the_model_scale_is_common_to_all_axles(slab, side_by_side):
-    """Axle intervals from the covariance capped at MAX_PREWHITEN_ROOT, the gross weight's from the one
-    capped at MAX_PREWHITEN_ROOT_SUMS; a model scale uncertainty u adds (u·W_a)² to an axle's variance
-    and (u·gross)² to the gross weight's (a scale error moves every axle alike), not Σ (u·W_a)²."""
-    assert MAX_PREWHITEN_ROOT_SUMS < MAX_PREWHITEN_ROOT
+    """Axle intervals from the covariance capped at MAX_PREWHITEN_ROOT, sums' from the one capped at
+    MAX_PREWHITEN_ROOT_SUMS (the same for now); a model scale uncertainty u adds (u·W_a)² to an axle's
+    variance and (u·gross)² to the gross weight's (a scale error moves every axle alike), not Σ (u·W_a)²."""
     w = np.array([50e3, 80e3, 40e3])
     S = model_scale_covariance(w, 0.02)
     assert S.sum() == pytest.approx((0.02 * w.sum()) ** 2) and np.diag(S) == pytest.approx((0.02 * w) ** 2)
@@ -197,5 +195,7 @@ def test_sums_of_axles_take_their_own_cap_and_the_model_scale_is_common_to_all_a
     _, C, C_sums = static_covariances(problem)
     assert np.allclose(C, static_covariance(problem)[1]) and np.allclose(C_sums, static_covariance(
         problem, MAX_PREWHITEN_ROOT_SUMS)[1])
-    # not ordered in general (the innovations left by a more strongly capped filter are wider)
-    assert abs(C_sums[:2, :2].sum() - C[:2, :2].sum()) > 0.05 * C[:2, :2].sum()
+    # the cap matters on such noise (not in one direction: a more strongly capped filter leaves wider
+    # innovations)
+    lower = static_covariance(problem, 0.82)[1]
+    assert abs(lower[:2, :2].sum() - C[:2, :2].sum()) > 0.05 * C[:2, :2].sum()
