@@ -28,3 +28,18 @@ def test_baseline_row_in_the_field_setting(tmp_path):
     paths = table2.write_field_outputs(result, tmp_path)
     assert [p.name for p in paths] == ["table2_field.json", "table2_field.md"]
     assert "| baseline | 0 |" in (tmp_path / "table2_field.md").read_text()
+
+
+def test_cli_reproduce_table2_field(tmp_path, monkeypatch, capsys):
+    """``axleload reproduce table2 --setting field --seeds 1``: seed 6, the field files (one preset here)."""
+    import json
+
+    from app.cli import main
+    from core.studies import table2_field as tf
+
+    monkeypatch.setattr(tf.presets, "names", lambda: ["station-S1"])
+    assert main(["reproduce", "table2", "--setting", "field", "--seeds", "1", "-o", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "table2_field.json").read_text())
+    assert result["seeds"] == [6] and [r["id"] for r in result["rows"]] == ["station-S1"]
+    assert not (tmp_path / "table2.json").exists()
+    assert "| station-S1 | 0 |" in capsys.readouterr().out
