@@ -87,9 +87,8 @@ def test_a_stiffness_segment_takes_up_the_softened_zone(with_zone, partly_fixed)
     assert up.segment is not None and up.segment.start_m <= 7.0 and up.segment.end_m >= 8.0 and up.segment.factor < 0.9
     assert up.residual_percent < 0.9 * supports_only.residual_percent
     assert up.to_dict()["segment"]["factor"] == up.segment.factor
-    errors, calib = _line_errors(s, truth_spec, truth, runs, up.spec)
+    errors, _ = _line_errors(s, truth_spec, truth, runs, up.spec)
     errors_supports, _ = _line_errors(s, truth_spec, truth, runs, supports_only.spec)
-    print("lines, supports only:", np.round(100 * errors_supports, 2), "with the segment:", np.round(100 * errors, 2))
     assert errors.max() < 0.02 < errors_supports.max()
     # on the truth without a zone the search keeps no segment
     s0, _, _, runs0 = partly_fixed
