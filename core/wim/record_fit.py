@@ -81,12 +81,28 @@ class RecordsFit:
 
     def columns(self, trial: dict, derivatives: bool = False):
         """The trial's weighted influence columns (n_rows, n_axles), and with ``derivatives`` those
-        in x and in y."""
+        in x and in y: its axle lines (:meth:`axle_line`) interpolated as
+        :meth:`ResponseTables.columns` does, over the samples from its arrival to its exit."""
         arrival, offsets = self.offsets(trial)
-        x = (self.time - arrival)[:, None] * trial["v"] - offsets[None, :]
-        cols = self.tables.columns(x, trial["y"], self.track, derivatives=derivatives)
-        cols = cols if derivatives else (cols,)
-        out = [(c * self.weights[:, None, None]).reshape(self.n_s * self.n_t, -1) for c in cols]
+        v, length = trial["v"], self.tables.length_m
+        out = [np.zeros((self.n_s, self.n_t, offsets.size)) for _ in range(3 if derivatives else 1)]
+        i0 = int(np.searchsorted(self.time, arrival, side="right"))
+        i1 = min(self.n_t, int(np.searchsorted(self.time, arrival + (offsets[-1] + length) / v)) + 1)
+        if i1 > i0:
+            x = (self.time[i0:i1] - arrival)[:, None] * v - offsets[None, :]
+            on = (x > 0.0) & (x < length)
+            dx = float(self.tables.x_m[1] - self.tables.x_m[0])
+            f = (x - float(self.tables.x_m[0])) / dx
+            i = np.clip(np.floor(f).astype(np.int64), 0, self.tables.x_m.size - 2)
+            frac, mask = np.where(on, f - i, 0.0), on.astype(float)
+            lines = (self.axle_line(trial["y"]),) + ((self.axle_line(trial["y"], True),) if derivatives else ())
+            for k, line in enumerate(lines):
+                lo = np.take(line, i, axis=1)
+                step = np.take(line, i + 1, axis=1) - lo
+                out[2 * k][:, i0:i1] = (lo + step * frac) * mask
+                if k == 0 and derivatives:
+                    out[1][:, i0:i1] = step * (mask / dx)
+        out = [c.reshape(self.n_s * self.n_t, -1) for c in out]
         return tuple(out) if derivatives else out[0]
 
     def solve(self, trials: list[dict]) -> float:
@@ -95,13 +111,14 @@ class RecordsFit:
         self.loads = _least_squares(H, self.b)[0] if trials else np.zeros(0)
         return float(np.linalg.norm(H @ self.loads - self.b))
 
-    def axle_line(self, y: float) -> np.ndarray:
+    def axle_line(self, y: float, derivative: bool = False) -> np.ndarray:
         """The weighted response along x of an axle centred at ``y`` (n_s, nx): its wheels' lines
-        (:meth:`ResponseTables.line`), each with its share, times the stations' weights."""
+        (:meth:`ResponseTables.line`; with ``derivative`` their derivatives in y), each with its
+        share, times the stations' weights."""
         t = self.tables
         line = np.zeros((self.n_s, t.x_m.size))
         for offset, share in t.wheel_offsets(self.track if t.width_m > 0.0 else None):
-            wheel = t.line(y + offset)
+            wheel = t.line(y + offset, derivative=derivative)
             if wheel is not None:
                 line += share * wheel
         return line * self.weights[:, None]
