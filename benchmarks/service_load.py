@@ -107,10 +107,16 @@ def _doc(report: dict, command: str) -> None:
         f"| server memory growth (MB, RSS after the warm-up job → peak) | ≤ 100 | {report['rss_growth_mb']} "
         f"({report['rss_start_mb']} → {report['rss_peak_mb']}) |",
         f"| server threads, most | ≤ 2 × workers + 10 = 14 | {report['threads_max']} |",
-        f"| status reads p99 while submitting (ms; p50, reads) | ≤ 100 | {report['status_p99_submitting_ms']} "
-        f"({report['status_p50_submitting_ms']}, {report['status_reads_submitting']}) |",
-        f"| status reads p99 over the run (ms; p50, reads) | – | {report['status_p99_ms']} "
-        f"({report['status_p50_ms']}, {report['status_reads']}) |",
+        f"| status reads p99 while submitting (ms; p50, reads): one job's and listings, every tenth | ≤ 100 | "
+        f"{report['status_p99_submitting_ms']} ({report['status_p50_submitting_ms']}, "
+        f"{report['status_reads_submitting']}) |",
+        f"| of which `GET /api/jobs/{{id}}` p99 (ms; p50, reads) | ≤ 100 | {report['job_p99_submitting_ms']} "
+        f"({report['job_p50_submitting_ms']}, {report['job_reads_submitting']}) |",
+        f"| of which `GET /api/jobs` (a page of 50 and the count) p99 (ms; p50) | – | "
+        f"{report['listing_p99_submitting_ms']} ({report['listing_p50_submitting_ms']}) |",
+        f"| status reads p99 over the run (ms; p50, reads); `GET /api/jobs/{{id}}` p99; listings p99 | – | "
+        f"{report['status_p99_ms']} ({report['status_p50_ms']}, {report['status_reads']}); {report['job_p99_ms']}; "
+        f"{report['listing_p99_ms']} |",
         f"| responses 5xx; worker processes left after SIGTERM | 0 ; 0 | {report['http_5xx']} ; "
         f"{report['worker_processes_left']} |",
         "<!-- /service_load -->",
@@ -193,6 +199,7 @@ def main(argv=None) -> int:
                 joiner = threading.Thread(target=joined)
                 joiner.start()
                 times, during, finished, n = [], [], {}, 0
+                reads, reads_during, lists, lists_during = [], [], [], []  # GET /api/jobs/{id}; GET /api/jobs
                 end = t0 + args.timeout
                 submit_s = None
                 while time.monotonic() < end and (submitting.is_set() or len(finished) < len(ids)):
@@ -207,8 +214,10 @@ def main(argv=None) -> int:
                     start = time.perf_counter()
                     r = client.get("/api/jobs" if listing else f"/api/jobs/{job_id}")
                     times.append(1000 * (time.perf_counter() - start))
+                    (lists if listing else reads).append(times[-1])
                     if was_submitting:
                         during.append(times[-1])
+                        (lists_during if listing else reads_during).append(times[-1])
                     elif submit_s is None:
                         submit_s = time.monotonic() - t0
                     if r.status_code >= 500:
@@ -236,6 +245,10 @@ def main(argv=None) -> int:
         "status_reads": len(times), "status_p50_ms": _pct(times, 0.5), "status_p99_ms": _pct(times, 0.99),
         "status_reads_submitting": len(during), "status_p50_submitting_ms": _pct(during, 0.5),
         "status_p99_submitting_ms": _pct(during, 0.99),
+        "job_reads_submitting": len(reads_during), "job_p50_submitting_ms": _pct(reads_during, 0.5),
+        "job_p99_submitting_ms": _pct(reads_during, 0.99), "job_p99_ms": _pct(reads, 0.99),
+        "listing_p50_submitting_ms": _pct(lists_during, 0.5), "listing_p99_submitting_ms": _pct(lists_during, 0.99),
+        "listing_p99_ms": _pct(lists, 0.99),
         "rss_start_mb": round(rss_start / 1e6, 1), "rss_peak_mb": round(rss_peak / 1e6, 1),
         "rss_growth_mb": round((rss_peak - rss_start) / 1e6, 1),
         "threads_max": max([t for _, _, t in samples] or [0]), "http_5xx": counts["5xx"],
