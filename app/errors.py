@@ -81,10 +81,13 @@ class Redactor:
     """Error texts without server paths or file contents.
 
     Paths inside the data directory are shown relative to it, any other absolute path as
-    ``<path>``, and quoted excerpts (a cell of a file, say) longer than a few characters cut.
+    ``<path>``, and quoted excerpts (a cell of a file, say) longer than a few characters cut. A quote
+    opens where no letter or digit stands before it and closes where none follows, so that apostrophes
+    ("the bridge's modes", "the lanes' axles") are not taken for quotes (nor one between letters inside
+    an excerpt).
     """
 
-    _QUOTED = re.compile(r"'([^'\n]{24,})'")
+    _QUOTED = re.compile(r"(?<!\w)'((?:[^'\n]|(?<=\w)'(?=\w)){24,}?)'(?!\w)")
     _NOT_A_NUMBER = re.compile(r"could not convert string to float: (?:'[^'\n]*'|\"[^\"\n]*\"|\S*)")
     _ABS_PATH = re.compile(r"(?<![\w.>])/(?:[\w.+-]+/)*[\w.+-]+")
     #: numpy scalars as their repr shows them (``np.float64(0.5)``): the number alone.
