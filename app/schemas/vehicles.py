@@ -123,6 +123,8 @@ def _defaults(table: dict, **renames) -> dict:
 
 
 _HALF = _defaults(DEFAULT_HALF_CAR)
+#: A half car's per-axle lists: front and rear (stated in the schema; a truck's length follows its spacings).
+_TWO = {"min_length": 2, "max_length": 2}
 _TRUCK = _defaults(DEFAULT_TRUCK)
 
 
@@ -135,11 +137,11 @@ class HalfCarVehicleSchema(_RigidBody):
     body_mass: float = bounded("vehicle_mass", _HALF["body_mass_kg"], description="Body (sprung) mass (kg)")
     pitch_inertia: float = bounded("pitch_inertia", _HALF["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
     cg_from_front: float = bounded("cg_from_front", _HALF["cg_from_front_m"], description="CG behind the front axle (m)")
-    unsprung_masses: Unsprung = Field(_HALF["unsprung_masses_kg"], description="Front, rear (kg)")
-    suspension_stiffness: Springs = Field(_HALF["suspension_stiffness_n_m"], description="Front, rear (N/m)")
-    suspension_damping: Dampers = Field(_HALF["suspension_damping_ns_m"], description="Front, rear (N·s/m)")
-    tyre_stiffness: Springs = Field(_HALF["tyre_stiffness_n_m"], description="Front, rear (N/m)")
-    tyre_damping: Dampers = Field(_HALF["tyre_damping_ns_m"], description="Front, rear (N·s/m)")
+    unsprung_masses: Unsprung = Field(_HALF["unsprung_masses_kg"], description="Front, rear (kg)", **_TWO)
+    suspension_stiffness: Springs = Field(_HALF["suspension_stiffness_n_m"], description="Front, rear (N/m)", **_TWO)
+    suspension_damping: Dampers = Field(_HALF["suspension_damping_ns_m"], description="Front, rear (N·s/m)", **_TWO)
+    tyre_stiffness: Springs = Field(_HALF["tyre_stiffness_n_m"], description="Front, rear (N/m)", **_TWO)
+    tyre_damping: Dampers = Field(_HALF["tyre_damping_ns_m"], description="Front, rear (N·s/m)", **_TWO)
 
     def _spacings(self) -> list[float]:
         return [self.axle_spacing]
