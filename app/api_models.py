@@ -110,6 +110,9 @@ class Job(BaseModel):
     started: datetime | None = None
     finished: datetime | None = None
     summary: dict[str, Any] | None = Field(None, description="Per-axle errors and weights once successful")
+    warnings: list[str] = Field(default_factory=list, description="Said of the request before it ran (its sensor "
+                                "layout, checked before it was queued; a sweep's, case by case), kept while it "
+                                "runs and after it ends")
     links: dict[str, str]
 
     @classmethod
@@ -123,7 +126,7 @@ class Job(BaseModel):
                 links[fmt] = f"/api/jobs/{job.id}/result?format={fmt}"
         return cls(id=job.id, kind=job.kind, status=job.status, progress=job.progress, message=job.message,
                    error=job.error, created=job.created_at, started=job.started_at, finished=job.finished_at,
-                   summary=job.summary, links=links)
+                   summary=job.summary, warnings=list(job.warnings), links=links)
 
 
 class JobPage(BaseModel):

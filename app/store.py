@@ -41,6 +41,7 @@ jobs = sa.Table(
     sa.Column("started_at", sa.DateTime(timezone=True), nullable=True),
     sa.Column("finished_at", sa.DateTime(timezone=True), nullable=True, index=True),
     sa.Column("owner", sa.String(300), nullable=True),  # "host:pid:store" of the service that runs it
+    sa.Column("warnings", sa.Text, nullable=True),  # JSON list: said before the run (its layout), kept to its end
 )
 
 _LIVE_STORES: set[str] = set()  # stores open in this process
@@ -98,6 +99,7 @@ class JobRecord:
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
+    warnings: tuple[str, ...] = ()  # (checked before the run, e.g. its sensor layout; kept while it runs and after)
 
     @property
     def finished(self) -> bool:
@@ -113,7 +115,8 @@ def _record(row) -> JobRecord:
                      params=None if params is None else json.loads(params),
                      summary=None if m["summary"] is None else json.loads(m["summary"]),
                      created_at=aware(m["created_at"]), started_at=aware(m["started_at"]),
-                     finished_at=aware(m["finished_at"]))
+                     finished_at=aware(m["finished_at"]),
+                     warnings=tuple(json.loads(m["warnings"])) if m.get("warnings") else ())
 
 
 def make_engine(url: str) -> sa.Engine:
@@ -254,8 +257,9 @@ class JobStore:
 
         Returns whether a row changed (so a dismissed job is never flipped back to running).
         """
-        if "summary" in values and values["summary"] is not None:
-            values["summary"] = json.dumps(values["summary"])
+        for name in ("summary", "warnings"):
+            if values.get(name) is not None:
+                values[name] = json.dumps(values[name] if name == "summary" else list(values[name]))
         stmt = jobs.update().where(jobs.c.id == job_id)
         if only_if_status is not None:
             stmt = stmt.where(jobs.c.status.in_(only_if_status))

@@ -13,6 +13,7 @@ from ..errors import InputError
 from ..schemas import CaseSchema
 from ..tasks import hand_over, started
 from .base import JobKind, register
+from .layout import check_calibration, warned
 
 
 @register
@@ -28,7 +29,11 @@ class Calibration(JobKind):
         service = self.service
         case = service.confined(case) if csv_text is not None else service.check_case(case)
         data = case.model_dump(mode="json")
+        # (the records' route takes the case as its form field "case")
+        warnings = check_calibration(service, case, data, measured=csv_text is not None,
+                                     prefix="" if csv_text is None else "case.")
         job = self.create({"case": data, "measured": csv_text is not None}, data)
+        job = warned(service, job, warnings)
         if csv_text is not None:
             self.keep_measurements(job.id, csv_text)
         self.launch(job, run_calibrate_task, data, service.out_dir(job.id), service.cache_dir, csv_text)

@@ -32,6 +32,7 @@ from ..errors import InputError, ServiceUnavailable, error_text
 from ..runner import JobCancelled, WorkerDied
 from ..schemas import CaseSchema, SweepSchema, clean_loc
 from .base import JobKind, register
+from .layout import check_sweep, warned
 from .simulation import run_case_task
 from .sweep_run import SweepRun, SweepTable, close_sweep_table, same_numbers, sweep_chunks
 
@@ -102,10 +103,33 @@ class Sweep(JobKind):
         service = self.service
         service.runner.prestart(tasks.preload)  # the workers start (and import) while the grid is expanded
         cases = self.expand(sweep)
+        warnings = self.check_layouts(sweep, cases)
         data = sweep.model_dump(mode="json")
         job = self.create({"sweep": data, "n_cases": len(cases)}, data, self.sweep_output_bytes(sweep, cases))
+        job = warned(service, job, warnings)
         self._driver().submit(self._run, job.id, sweep, cases)
         return job
+
+    def check_layouts(self, sweep: SweepSchema, cases: list[dict]) -> list[str] | None:
+        """The sensor layouts of a sweep's cases checked before it is queued (:func:`.layout.check_sweep`).
+
+        A case whose layout cannot work is refused at its grid entry, naming its values (at ``base.<field>``
+        when every case is refused for a field no grid entry changes), as any invalid case is: it would
+        fail when it ran, and a sweep over accelerometer positions should say which position cannot work
+        before anything runs. The warnings (a one-line layout, say) do not stop the sweep: they are the
+        job's, each naming its cases.
+        """
+        warnings, refused = check_sweep(self.service, cases)
+        if refused is None:
+            return warnings
+        indices, field, message = refused
+        paths = list(sweep.grid)
+        changed = any(p == field or p.startswith(field + ".") or field.startswith(p + ".") for p in paths)
+        if len(indices) == len(cases) and not changed:
+            raise InputError(f"base.{field}", message)
+        label = ", ".join(f"{p}={_short(v)}" for p, v in cases[indices[0]]["values"].items())
+        more = f" (and {len(indices) - 1} more case(s))" if len(indices) > 1 else ""
+        raise _grid_error(paths, f"case {indices[0]} ({label}){more} cannot run: {field}: {message}")
 
     def _driver(self) -> ThreadPoolExecutor:
         """The threads that hand sweeps' chunks to the workers: one per worker (at most

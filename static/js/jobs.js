@@ -33,7 +33,8 @@ export class RunStatus {
     // A failed or cancelled job shows a full red bar (its progress stays in aria-valuenow).
     this.fill.style.width = job.status === "failed" || job.status === "dismissed" ? "100%" : `${pct}%`;
     this.text.textContent = `${this.noun} ${job.id.slice(0, 8)}: ${job.status}, ${pct.toFixed(0)} %`
-      + (job.message && job.message !== job.status ? ` (${job.message})` : "");
+      + (job.message && job.message !== job.status ? ` (${job.message})` : "")
+      + (job.warnings?.length && !job.message?.includes(job.warnings[0]) ? ` Warning: ${job.warnings.join(" ")}` : "");
     this.showError(job.status === "failed" ? `The ${this.noun.toLowerCase()} failed: ${job.error || job.message || "no reason given"}` : null);
   }
 
@@ -197,6 +198,7 @@ export class JobsPanel {
     // A sweep opens from its start: its table fills in as its cases finish, and keeps what it did.
     const canOpen = job.status === "successful" || (job.kind === "sweep" && job.status !== "accepted");
     const detail = job.status === "failed" ? job.error || job.message : job.message;
+    const warnings = job.warnings || [];
     const comparable = canOpen && (job.kind === "simulate" || job.kind === "identify");
     const what = h("td", {class: "job-what", testid: "job-desc"}, job.kind);
     this.paramsOf(job).then((params) => { what.textContent = describeJob(job, params); what.title = what.textContent; });
@@ -213,7 +215,11 @@ export class JobsPanel {
                   "aria-valuenow": pct, "aria-label": `progress of job ${job.id.slice(0, 8)}`},
           h("div", {class: "progress-fill", style: `width:${pct}%`})),
         h("span", {class: "num"}, ` ${pct} %`)),
-      h("td", {class: "job-detail", title: detail || ""}, h("code", {}, job.id.slice(0, 8)), " ", detail || ""),
+      h("td", {class: "job-detail", title: [detail, ...warnings].filter(Boolean).join("\n")},
+        h("code", {}, job.id.slice(0, 8)), " ", detail || "",
+        // Said before the run (its sensor layout), kept after its message has moved on.
+        warnings.length ? h("div", {class: "job-warnings", testid: "job-warnings", role: "note"},
+                            `Warning: ${warnings.join(" ")}`) : null),
       h("td", {class: "actions"},
         VIEWED.includes(job.kind) || !canOpen
           ? h("button", {type: "button", class: "small", disabled: !canOpen, testid: "job-open",

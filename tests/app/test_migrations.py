@@ -47,7 +47,7 @@ def test_a_store_made_with_the_previous_schema_is_upgraded_and_keeps_its_jobs(tm
     _previous_schema(url)
     store = JobStore(url)
     try:
-        assert store.revision == "0002"
+        assert store.revision == "0003"
         done = store.get("a" * 32, params=True)
         assert done.status == "successful" and done.summary == {"n_steps": 10} and done.params == {"case": {"n": 1}}
         assert store.get("b" * 32).error == "why"
@@ -58,11 +58,17 @@ def test_a_store_made_with_the_previous_schema_is_upgraded_and_keeps_its_jobs(tm
         assert store.get(job.id).kind == "table2_reproduction_with_a_long_name"
         indexes = {ix["name"] for ix in sa.inspect(store.engine).get_indexes("jobs")}
         assert {"ix_jobs_status", "ix_jobs_created_at", "ix_jobs_finished_at"} <= indexes
+        # 0003: a job's warnings, kept through its run (an old job has none)
+        assert done.warnings == () and store.get("b" * 32).warnings == ()
+        store.update(job.id, warnings=["the bridge's modes: A2 moved to y = 0.5 m"])
+        store.mark_running(job.id)
+        assert store.get(job.id).warnings == ("the bridge's modes: A2 moved to y = 0.5 m",)
+        assert store.list()[0][0].warnings == ("the bridge's modes: A2 moved to y = 0.5 m",)
     finally:
         store.dispose()
     again = JobStore(url)  # opening an up-to-date store changes nothing
     try:
-        assert again.revision == "0002" and again.list()[1] == 3
+        assert again.revision == "0003" and again.list()[1] == 3
     finally:
         again.dispose()
 
@@ -70,8 +76,8 @@ def test_a_store_made_with_the_previous_schema_is_upgraded_and_keeps_its_jobs(tm
 def test_a_new_store_starts_at_the_newest_revision(tmp_path):
     store = JobStore(f"sqlite:///{tmp_path / 'new.db'}")
     try:
-        assert store.revision == "0002"
+        assert store.revision == "0003"
         with store.engine.connect() as conn:
-            assert conn.execute(sa.text("SELECT version_num FROM alembic_version")).scalar_one() == "0002"
+            assert conn.execute(sa.text("SELECT version_num FROM alembic_version")).scalar_one() == "0003"
     finally:
         store.dispose()

@@ -59,7 +59,7 @@ def pg_url():
 def test_store_on_postgresql(pg_url):
     store = JobStore(pg_url)
     try:
-        assert store.revision == "0002"  # the Alembic migrations ran on PostgreSQL
+        assert store.revision == "0003"  # the Alembic migrations ran on PostgreSQL
         job = store.create("simulate", {"case": {"x": 1}})
         assert store.mark_running(job.id) and store.set_progress(job.id, 40.0)
         assert store.finish(job.id, "successful", "done", summary={"n": 3})
