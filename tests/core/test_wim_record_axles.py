@@ -51,3 +51,30 @@ def test_two_trucks_of_a_lane_at_different_speeds_keep_their_axles(fast_tridem_t
         assert abs(v.speed_m_s / t.speed_m_s - 1) < 0.02
         assert abs(sum(v.spacings_m) - sum(t.spacings_m)) < 0.15  # the wheelbase
         assert np.all(np.abs(np.array(v.spacings_m) - t.spacings_m) < 0.3)  # a tridem's middle axle: 0.2-0.26 m off
+
+
+def test_the_records_fit_columns_are_the_response_tables():
+    """The records fit's columns (its axle lines interpolated over each trial's band of samples)
+    and their x and y derivatives equal ResponseTables.columns of the same axle positions, times
+    the stations' weights, for trials on, across and off the span (10 random ones)."""
+    from core.bridge.cache import modal_model
+    from core.wim.lateral import response_tables
+    from core.wim.record_fit import RecordsFit
+
+    inst = records.default_installation("records")
+    names = list(inst.weigh_stations) + [n for n in inst.axle_stations if n not in inst.weigh_stations]
+    tables = response_tables(modal_model(inst.bridge), [inst.station(n) for n in names], inst.response)
+    rng = np.random.default_rng(3)
+    fit = RecordsFit(rng.standard_normal((1500, len(names))), 0.002, tables, 1.8, {0: len(names) - 2, 1: len(names) - 1},
+                     step=2)
+    for _ in range(10):
+        trial = {"lane": int(rng.integers(2)), "y": float(rng.uniform(0.5, 7.5)), "v": float(rng.uniform(5.0, 35.0)),
+                 "t": float(rng.uniform(-1.0, 2.5)), "s": list(rng.uniform(1.0, 8.0, int(rng.integers(1, 5))))}
+        arrival, offsets = fit.offsets(trial)
+        x = (fit.time - arrival)[:, None] * trial["v"] - offsets[None, :]
+        expected = [(c * fit.weights[:, None, None]).reshape(fit.n_s * fit.n_t, -1)
+                    for c in tables.columns(x, trial["y"], 1.8, derivatives=True)]
+        for got, want in zip(fit.columns(trial, derivatives=True), expected):
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(np.abs(want).max(), 1e-300))
+        np.testing.assert_allclose(fit.columns(trial), expected[0], rtol=0, atol=1e-12 * max(np.abs(expected[0]).max(), 1e-300))
