@@ -71,11 +71,18 @@ def _needs_modes_data(case: dict) -> bool:
                 or (ident.get("kinematics") or {}).get("source") == "detectors")
 
 
-def _without_seeds(case: dict) -> str:
-    """A case's JSON without its seeds (a seed changes the road and the noise, not what its layout checks see)."""
+def _layout_key(case: dict) -> str:
+    """What a case's layout checks see of it: without its seeds (the road's and the noise's), and, unless
+    its axle paths come from detectors (checked against the vehicles and the run's time axis), without
+    its vehicles, road and solver: the accelerometers' fit sees only the bridge and the stations. (The
+    stations against the axles are the schema's check, and every case's again as it runs.)"""
     case = json.loads(json.dumps(case))
     (case.get("road") or {}).pop("seed", None)
-    ((case.get("identification") or {}).get("noise") or {}).pop("seed", None)
+    ident = case.get("identification") or {}
+    (ident.get("noise") or {}).pop("seed", None)
+    if (ident.get("kinematics") or {}).get("source") != "detectors":
+        for part in ("vehicles", "road", "solver"):
+            case.pop(part, None)
     return json.dumps(case, sort_keys=True)
 
 
@@ -86,7 +93,7 @@ def _cases_text(indices: list[int]) -> str:
 
 def check_sweep(service, cases: list[dict]) -> tuple[list[str] | None, tuple[list[int], str, str] | None]:
     """A sweep's layout checks before it is queued: each distinct layout once (the cases' seeds aside), all
-    in one task on the plot worker, waited for at most :data:`SUBMIT_WAIT_S`.
+    in one task on the plot worker, waited for at most :data:`SUBMIT_WAIT_S` (:func:`_layout_key`).
 
     Returns the warnings, each saying which cases (by index) it is about, and the first refusal: the
     cases whose layout cannot work (indices, field, message; the sweep refuses them as any invalid
@@ -96,7 +103,7 @@ def check_sweep(service, cases: list[dict]) -> tuple[list[str] | None, tuple[lis
     groups: dict[str, list[int]] = {}
     for i, c in enumerate(cases):
         if _needs_modes_data(c["case"]):
-            groups.setdefault(_without_seeds(c["case"]), []).append(i)
+            groups.setdefault(_layout_key(c["case"]), []).append(i)
     if not groups:
         return [], None
     firsts = [cases[indices[0]]["case"] for indices in groups.values()]

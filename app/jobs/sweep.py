@@ -128,7 +128,7 @@ class Sweep(JobKind):
         if len(indices) == len(cases) and not changed:
             raise InputError(f"base.{field}", message)
         label = ", ".join(f"{p}={_short(v)}" for p, v in cases[indices[0]]["values"].items())
-        more = f" (and {len(indices) - 1} more case(s))" if len(indices) > 1 else ""
+        more = f" (and {len(indices) - 1} more case(s) with this layout)" if len(indices) > 1 else ""
         raise _grid_error(paths, f"case {indices[0]} ({label}){more} cannot run: {field}: {message}")
 
     def _driver(self) -> ThreadPoolExecutor:

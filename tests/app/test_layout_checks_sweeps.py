@@ -81,3 +81,28 @@ def test_calibrations_check_the_layout_before_queueing(api, small_case, wait_job
         warned = client.post("/api/calibrations", json=_accelerometers(small_case(), ONE_LINE)).json()
         assert any("cannot tell mode 1" in w for w in warned["warnings"]), warned
         wait_job(client, warned["id"], timeout=120)
+
+
+def test_a_sweep_checks_each_distinct_layout_once(api, small_case, monkeypatch):
+    """Speeds and seeds do not change what the accelerometers' fit sees: 6 cases, 1 check; with detector
+    kinematics (checked against each vehicle's run) every speed is checked."""
+    from app.jobs import layout
+
+    checked = []
+    real = layout.layouts_task
+
+    def counting(cases, *args, **kwargs):
+        checked.append(len(cases))
+        return real(cases, *args, **kwargs)
+
+    monkeypatch.setattr(layout, "layouts_task", counting)
+    sweep = {"base": _accelerometers(small_case(), ONE_LINE), "grid": {"vehicles.0.speed": [10.0, 12.0, 15.0]},
+             "seeds": [1, 2]}
+    with api() as client:
+        resp = client.post("/api/sweeps", json=sweep)
+        assert resp.status_code == 201, resp.text
+        assert checked == [1] and resp.json()["warnings"][0].startswith("cases 0, 1, 2, 3, 4, 5: ")
+        sweep["base"]["identification"]["kinematics"] = {"source": "detectors", "positions": [1.0, 3.0]}
+        resp = client.post("/api/sweeps", json=sweep)
+        assert resp.status_code == 201, resp.text
+        assert checked == [1, 3]
