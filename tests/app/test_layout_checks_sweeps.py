@@ -2,6 +2,8 @@
 once it runs: a sweep case whose accelerometers cannot work refused at its grid entry (or at the base
 when every case is), a sweep's warnings naming its cases, a calibration warned (its own fit does not
 use the accelerometers), the warnings still on the job (and in the listing) after it has run."""
+import json
+
 from app.jobs.layout import CALIBRATION_ACCELEROMETERS, WARNED
 
 from .test_layout_checks_api import ON_SUPPORT, ONE_LINE, _accelerometers, _refusal
@@ -106,3 +108,21 @@ def test_a_sweep_checks_each_distinct_layout_once(api, small_case, monkeypatch):
         resp = client.post("/api/sweeps", json=sweep)
         assert resp.status_code == 201, resp.text
         assert checked == [1, 3]
+
+
+def test_a_calibration_from_records_is_warned_of_accelerometers_an_identification_would_refuse(
+        api, small_case, wait_job, tmp_path):
+    from .test_layout_checks_api import _diagonal, _write_records
+
+    case = _diagonal(small_case)
+    _write_records(case, tmp_path / "records.csv")
+    for i, (x, y) in enumerate(ON_SUPPORT):
+        case["stations"][7 + i].update(x=x, y=y)
+    with api() as client:
+        resp = client.post("/api/calibrations/records", data={"case": json.dumps(case)},
+                           files={"measurements": ("m.csv", (tmp_path / "records.csv").read_bytes(), "text/csv")})
+        assert resp.status_code == 201, resp.text
+        warnings = resp.json()["warnings"]
+        assert len(warnings) == 1 and warnings[0].startswith(CALIBRATION_ACCELEROMETERS) and "see none" in warnings[0]
+        done = wait_job(client, resp.json()["id"], timeout=120)
+        assert done["status"] == "successful" and done["warnings"] == warnings, done
