@@ -6,7 +6,10 @@ bodies the OpenAPI schema says are valid), and counts the responses by status fr
 the most common 422 reasons (the first error's field and message, numbers masked) and, from the job
 list afterwards, how many of the accepted jobs ran to ``successful``.
 
-    .venv/bin/python benchmarks/api_fuzz_acceptance.py --examples 300 [--doc]
+    .venv/bin/python benchmarks/api_fuzz_acceptance.py --examples 200 --seeds 1,2,3,4,5 [--doc]
+
+One seed's run explores around a few base bodies, so its share is nearly all or nothing (whether
+those bases run): several seeds are summed.
 
 ``--doc`` writes the section of docs/benchmarks.md between the markers below.
 """
@@ -136,7 +139,7 @@ def job_statuses(base: str, wait_s: float = 120.0) -> tuple[collections.Counter,
         time.sleep(1.0)
 
 
-def measure(examples: int, seed: int) -> dict:
+def measure(examples: int, seed: int, keep: Path | None = None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         data, out = Path(tmp) / "data", Path(tmp) / "out"
         data.mkdir()
@@ -147,6 +150,11 @@ def measure(examples: int, seed: int) -> dict:
             har = run_schemathesis(base, out, examples, seed)
             statuses, reasons, others = count(har)
             jobs, errors = job_statuses(base)
+            if keep is not None:
+                keep.mkdir(parents=True, exist_ok=True)
+                shutil.copy(har, keep / har.name)
+                with urllib.request.urlopen(f"{base}/api/jobs?limit=1000", timeout=60) as r:
+                    (keep / "jobs.json").write_bytes(r.read())
             cpu, wall = time.process_time() - cpu0, time.monotonic() - wall0
         finally:
             stop()
@@ -158,19 +166,40 @@ def measure(examples: int, seed: int) -> dict:
             "server_cpu_s": round(cpu, 1), "wall_s": round(wall, 1)}
 
 
+def combine(results: list[dict]) -> dict:
+    """The runs of several seeds summed (statuses, jobs, reasons), with each seed's own shares."""
+    statuses, jobs, reasons, errors = (collections.Counter() for _ in range(4))
+    for r in results:
+        statuses.update({int(k): v for k, v in r["statuses"].items()})
+        jobs.update(r["jobs"])
+        reasons.update(dict(r["reasons_422"]))
+        errors.update(dict(r["job_errors"]))
+    total = sum(statuses.values())
+    return {"examples": results[0]["examples"], "seeds": [r["seed"] for r in results], "requests": total,
+            "statuses": dict(sorted(statuses.items())), "accepted_share": statuses[201] / total if total else 0.0,
+            "jobs": dict(jobs), "ran_share": jobs["successful"] / total if total else 0.0,
+            "per_seed": [(r["seed"], round(r["accepted_share"], 3), round(r["ran_share"], 3)) for r in results],
+            "reasons_422": reasons.most_common(12), "job_errors": errors.most_common(8),
+            "other_operations": sorted(set().union(*(r["other_operations"] for r in results))),
+            "wall_s": round(sum(r["wall_s"] for r in results), 1)}
+
+
 def section(result: dict, label: str) -> list[str]:
     s = result["statuses"]
+    seeds = ",".join(str(x) for x in result["seeds"])
     lines = [BEGIN, "", "## Generated job bodies accepted (schemathesis on `POST /api/jobs`)", "",
-             (f"`.venv/bin/python benchmarks/api_fuzz_acceptance.py --examples {result['examples']} --seed "
-              f"{result['seed']} --doc` ({label}): schemathesis, positive mode, fuzzing phase, on the "
-              "`submit_job` operation only, against the app on a loopback port (inline executor, the CI "
-              "profile's work limits)."), "",
+             (f"`.venv/bin/python benchmarks/api_fuzz_acceptance.py --examples {result['examples']} --seeds "
+              f"{seeds} --doc` ({label}): schemathesis, positive mode, fuzzing phase, on the `submit_job` "
+              "operation only (no other operation was called), against the app on a loopback port "
+              "(inline executor, the CI profile's work limits), once per seed."), "",
              f"- {result['requests']} requests: " + ", ".join(f"{n} × {code}" for code, n in s.items()),
              f"- accepted (201): {100 * result['accepted_share']:.1f} %; jobs afterwards: "
              + ", ".join(f"{n} {k}" for k, n in sorted(result["jobs"].items()))
              + f" ({100 * result['ran_share']:.1f} % of the requests ran to `successful`)",
-             (f"- server and schemathesis wall time {result['wall_s']} s, the server process's CPU "
-              f"{result['server_cpu_s']} s"), "", "Most common 422 reasons (first error of each body):", ""]
+             "- per seed (accepted, ran): " + "; ".join(f"{sd}: {100 * a:.0f} %, {100 * r:.0f} %"
+                                                         for sd, a, r in result["per_seed"]),
+             f"- wall time {result['wall_s']} s in all", "",
+             "Most common 422 reasons (first error of each body):", ""]
     lines += [f"- {n} × `{text}`" for text, n in result["reasons_422"][:8]] or ["- none"]
     lines += ["", "Why accepted jobs failed:", ""]
     lines += [f"- {n} × `{text}`" for text, n in result["job_errors"][:5]] or ["- none failed"]
@@ -179,13 +208,17 @@ def section(result: dict, label: str) -> list[str]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--examples", type=int, default=300)
-    parser.add_argument("--seed", type=int, default=9)
+    parser.add_argument("--examples", type=int, default=200)
+    parser.add_argument("--seeds", default="1,2,3,4,5", help="comma-separated schemathesis seeds, one run each")
     parser.add_argument("--doc", action="store_true", help="write the docs/benchmarks.md section")
+    parser.add_argument("--keep", type=Path, help="copy each run's HAR file and job list under this directory")
     parser.add_argument("--label", default=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
     args = parser.parse_args(argv)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    result = measure(args.examples, args.seed)
+    seeds = [int(x) for x in args.seeds.split(",")]
+    results = [measure(args.examples, seed, None if args.keep is None else args.keep / f"seed{seed}")
+               for seed in seeds]
+    result = combine(results)
     print(json.dumps(result, indent=1, ensure_ascii=False))
     if args.doc:
         from benchmarks._doc import write_section

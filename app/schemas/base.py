@@ -51,6 +51,37 @@ def _kinds_text(allowed: set) -> str:
     return " or ".join(names[t] for t in (int, float, str, bool) if t in allowed)
 
 
+#: What ``_refuse_subnormal`` refuses, in JSON Schema words: not (−tiny < x < tiny and x ≠ 0).
+_NOT_SUBNORMAL = {"not": {"exclusiveMinimum": -sys.float_info.min, "exclusiveMaximum": sys.float_info.min,
+                          "not": {"const": 0}}}
+
+
+def _mark_not_subnormal(node) -> None:
+    """Add ``_NOT_SUBNORMAL`` to every number schema under ``node`` (a field, a nullable field's branch, a
+    list's items) whose range reaches a subnormal, so that the OpenAPI document refuses what the
+    validation refuses (and schema-driven generators do not draw subnormals)."""
+    if isinstance(node, list):
+        for item in node:
+            _mark_not_subnormal(item)
+        return
+    if not isinstance(node, dict) or "$ref" in node:
+        return
+    if node.get("type") == "number":
+        low = node.get("minimum", node.get("exclusiveMinimum", -1.0))
+        high = node.get("maximum", node.get("exclusiveMaximum", 1.0))
+        if low < sys.float_info.min and high > -sys.float_info.min:
+            node.update(_NOT_SUBNORMAL)
+    for key in ("anyOf", "oneOf", "items", "prefixItems"):
+        if key in node:
+            _mark_not_subnormal(node[key])
+
+
+def _schema_words(schema: dict, cls) -> None:
+    """The model's JSON schema, completed with the rules JSON Schema can state (no subnormal numbers)."""
+    for prop in schema.get("properties", {}).values():
+        _mark_not_subnormal(prop)
+
+
 class _Model(BaseModel):
     """Base of every case-file schema class.
 
@@ -63,7 +94,7 @@ class _Model(BaseModel):
     # Unknown fields are refused so that a typo cannot silently fall back to a default; NaN and
     # infinities are no numbers a case can use.
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False,
-                              model_title_generator=lambda cls: cls.__qualname__)
+                              model_title_generator=lambda cls: cls.__qualname__, json_schema_extra=_schema_words)
 
     @model_validator(mode="before")
     @classmethod

@@ -8,7 +8,7 @@ from pydantic import Field, model_validator
 from core import BeamSpec, ModalFileSpec, PlateSpec, SoftenedZone
 
 from .base import DampingRatio, _Model
-from .limits import LIMITS, bounded, check_ratio, typical
+from .limits import LIMITS, bounded, check_ratio
 
 Stiffness = Annotated[float, Field(**LIMITS["rotational_stiffness"].field_kwargs())]
 Bearing = Annotated[float, Field(**LIMITS["bearing_stiffness"].field_kwargs())]
@@ -51,7 +51,7 @@ class BeamBridgeSchema(_Model):
     flexural_rigidity: float = bounded("flexural_rigidity", description="EI (N·m²)")
     mass_per_length: float = bounded("mass_per_length", description="μ (kg/m)")
     damping_ratio: DampingRatio = 0.02
-    n_modes: int = Field(10, ge=1, le=500, description="Modes kept, 1..500", json_schema_extra=typical(1, 5))
+    n_modes: int = Field(10, ge=1, le=500, description="Modes kept, 1..500")
     bottom_fibre_distance: float | None = bounded(
         "bottom_fibre_distance", None, description="Neutral axis to bottom fibre (m); needed for strain (else strain is "
         "null)")
@@ -88,10 +88,8 @@ class BeamBridgeSchema(_Model):
 
 class MeshSchema(_Model):
     __qualname__ = "Mesh"  # the name the API and error messages use
-    nx: int = Field(48, ge=2, le=400, description="Elements along the span, 2..400",
-                    json_schema_extra=typical(4, 24))
-    ny: int = Field(32, ge=1, le=400, description="Elements across the width, 1..400",
-                    json_schema_extra=typical(2, 16))
+    nx: int = Field(48, ge=2, le=400, description="Elements along the span, 2..400")
+    ny: int = Field(32, ge=1, le=400, description="Elements across the width, 1..400")
 
 
 class PlateBridgeSchema(_Model):
@@ -106,7 +104,7 @@ class PlateBridgeSchema(_Model):
     elastic_modulus: float = bounded("elastic_modulus", description="Young's modulus E (Pa)")
     poisson_ratio: float = Field(0.15, ge=0, lt=0.5, description="Poisson's ratio, 0 ≤ ν < 0.5")
     damping_ratio: DampingRatio = 0.02
-    n_modes: int = Field(20, ge=1, le=300, description="Modes kept, 1..300", json_schema_extra=typical(1, 5))
+    n_modes: int = Field(20, ge=1, le=300, description="Modes kept, 1..300")
     mesh: MeshSchema = MeshSchema()
     supports: Literal["ss-free", "ss-all"] = Field(
         "ss-free", description="'ss-free': simply supported at x = 0 and x = length, long edges free; "

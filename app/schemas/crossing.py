@@ -9,7 +9,7 @@ from core import (DEFAULT_PATCH, ContactPatch, RoughnessSpec, SolverSettings, St
                   roughness_coefficient)
 
 from .base import _Model
-from .limits import bounded, each, typical
+from .limits import bounded, each
 
 
 class RoadProfileSchema(_Model):
@@ -89,8 +89,7 @@ class SolverSchema(_Model):
     time_step: float = bounded("time_step", 0.001, description="Time step (s)")
     integrator: Literal["rk4", "newmark"] = Field(
         "rk4", description="'rk4' (the paper's; conditionally stable) or 'newmark' (average acceleration)")
-    free_vibration_time: float = Field(0.0, ge=0, le=60, description="Time simulated after the last axle leaves (s)",
-                                       json_schema_extra=typical(0.0, 0.5))
+    free_vibration_time: float = Field(0.0, ge=0, le=60, description="Time simulated after the last axle leaves (s)")
     strain_formula: Literal["exact", "three_node"] = Field(
         "exact", description="'exact': from the model's curvature; 'three_node': the paper's eq. 22")
     loss_of_contact: bool = Field(True, description="Release a wheel whose force would turn negative")

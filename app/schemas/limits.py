@@ -98,27 +98,6 @@ RATIOS: dict[str, Bound] = {
 }
 
 
-#: Typical values of some bounded quantities (inside their LIMITS): only marked in the OpenAPI document
-#: (:func:`typical`), never enforced.
-TYPICAL: dict[str, tuple[float, float]] = {
-    "span": (5.0, 40.0),
-    "deck_width": (2.0, 20.0),
-    "thickness": (0.2, 1.0),
-    "density": (1000.0, 3000.0),
-    "elastic_modulus": (1e10, 5e10),
-    "flexural_rigidity": (1e9, 1e11),
-    "mass_per_length": (5e3, 5e4),
-    "speed": (10.0, 40.0),
-    "position": (0.0, 5.0),
-    "vehicle_mass": (1e3, 3e4),
-    "unsprung_mass": (100.0, 2000.0),
-    "vehicle_stiffness": (1e5, 5e6),
-    "axle_spacing": (1.5, 6.0),
-    "cg_from_front": (0.0, 1.5),
-    "time_step": (5e-4, 2e-3),
-}
-
-
 def check_ratio(name: str, value: float, field: str, what: str) -> None:
     """Refuse ``value`` outside ``RATIOS[name]`` with a ValueError naming ``field`` and the bound."""
     bound = RATIOS[name]
@@ -126,26 +105,13 @@ def check_ratio(name: str, value: float, field: str, what: str) -> None:
         raise ValueError(f"{field}: {what} is {value:.3g}, outside the plausible range {bound.text()}")
 
 
-def typical(low: float, high: float) -> dict:
-    """JSON Schema words that mark ``low..high`` as a field's typical values: ``anyOf`` [low..high,
-    ≤ low, ≥ high], which admits exactly what the field's own ``minimum`` and ``maximum`` admit, but
-    makes a schema-driven generator (schemathesis) draw a third of its values from the typical part
-    instead of spreading them over the whole plausible range, where most combinations break a rule
-    JSON Schema cannot state (the explicit integrator's stability limit, the time-steps budget)."""
-    return {"anyOf": [{"minimum": low, "maximum": high}, {"maximum": low}, {"minimum": high}]}
-
-
 def bounded(name: str, default: Any = ..., description: str = "", **extra) -> Any:
-    """A pydantic ``Field`` bounded by ``LIMITS[name]``, its range appended to ``description`` (and its
-    typical values, ``TYPICAL[name]``, marked for generators: :func:`typical`)."""
+    """A pydantic ``Field`` bounded by ``LIMITS[name]``, its range appended to ``description``."""
     bound = LIMITS[name]
     text = f"{description}, {bound.text()}" if description else bound.text()
-    if name in TYPICAL and "json_schema_extra" not in extra:
-        extra["json_schema_extra"] = typical(*TYPICAL[name])
     return Field(default, description=text, **bound.field_kwargs(), **extra)
 
 
 def each(name: str) -> Any:
     """The item type of a list of numbers bounded by ``LIMITS[name]`` (one value per axle, say)."""
-    extra = {"json_schema_extra": typical(*TYPICAL[name])} if name in TYPICAL else {}
-    return Annotated[float, Field(**LIMITS[name].field_kwargs(), **extra)]
+    return Annotated[float, Field(**LIMITS[name].field_kwargs())]

@@ -125,6 +125,7 @@ def _defaults(table: dict, **renames) -> dict:
 _HALF = _defaults(DEFAULT_HALF_CAR)
 #: A half car's per-axle lists: front and rear (stated in the schema; a truck's length follows its spacings).
 _TWO = {"min_length": 2, "max_length": 2}
+_AXLES = {"min_length": 2, "max_length": MAX_AXLES}
 _TRUCK = _defaults(DEFAULT_TRUCK)
 
 
@@ -158,11 +159,11 @@ class TruckVehicleSchema(_RigidBody):
     body_mass: float = bounded("vehicle_mass", _TRUCK["body_mass_kg"], description="Body (sprung) mass (kg)")
     pitch_inertia: float = bounded("pitch_inertia", _TRUCK["pitch_inertia_kgm2"], description="Pitch inertia about the CG (kg·m²)")
     cg_from_front: float = bounded("cg_from_front", _TRUCK["cg_from_front_m"], description="CG behind the front axle (m)")
-    unsprung_masses: Unsprung = Field(_TRUCK["unsprung_masses_kg"], description="One per axle (kg)")
-    suspension_stiffness: Springs = Field(_TRUCK["suspension_stiffness_n_m"], description="One per axle (N/m)")
-    suspension_damping: Dampers = Field(_TRUCK["suspension_damping_ns_m"], description="One per axle (N·s/m)")
-    tyre_stiffness: Springs = Field(_TRUCK["tyre_stiffness_n_m"], description="One per axle (N/m)")
-    tyre_damping: Dampers = Field(_TRUCK["tyre_damping_ns_m"], description="One per axle (N·s/m)")
+    unsprung_masses: Unsprung = Field(_TRUCK["unsprung_masses_kg"], description="One per axle (kg)", **_AXLES)
+    suspension_stiffness: Springs = Field(_TRUCK["suspension_stiffness_n_m"], description="One per axle (N/m)", **_AXLES)
+    suspension_damping: Dampers = Field(_TRUCK["suspension_damping_ns_m"], description="One per axle (N·s/m)", **_AXLES)
+    tyre_stiffness: Springs = Field(_TRUCK["tyre_stiffness_n_m"], description="One per axle (N/m)", **_AXLES)
+    tyre_damping: Dampers = Field(_TRUCK["tyre_damping_ns_m"], description="One per axle (N·s/m)", **_AXLES)
 
     def _spacings(self) -> list[float]:
         return list(self.axle_spacings)

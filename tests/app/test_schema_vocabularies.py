@@ -31,37 +31,51 @@ def test_support_options_reach_the_engine():
     assert round(float(pinned.build().frequencies_hz[0]), 2) == 4.53
 
 
-def _typical_marks(node, path=""):
-    """Every (path, schema) of the OpenAPI document's case schema that carries a typical-values mark."""
+def _number_nodes(node, path=""):
+    """Every (path, schema) of a JSON schema that types a number."""
     if isinstance(node, dict):
-        if "anyOf" in node and node.get("type") in ("number", "integer"):
+        if node.get("type") == "number":
             yield path, node
         for key, value in node.items():
-            yield from _typical_marks(value, f"{path}.{key}")
+            yield from _number_nodes(value, f"{path}.{key}")
     elif isinstance(node, list):
         for i, value in enumerate(node):
-            yield from _typical_marks(value, f"{path}[{i}]")
+            yield from _number_nodes(value, f"{path}[{i}]")
 
 
-def test_typical_value_marks_admit_exactly_the_bounds():
-    """The ``anyOf`` marks that steer schema-driven generators (limits.typical) are [low..high, ≤ low,
-    ≥ high] with low..high inside the field's own bounds: they admit every value the bounds admit
-    and nothing else, so the document is exactly as strict as before, and no case file changes."""
+def test_openapi_document_refuses_subnormal_numbers_as_the_validation_does():
+    """Every number of the case schema whose range reaches a subnormal says ``not (−tiny < x < tiny,
+    x ≠ 0)``: a JSON Schema validator of the OpenAPI document then refuses 1e-310 where the case
+    validation does, and still admits 0 and the smallest normal number."""
+    import sys
+
+    import jsonschema_rs
+    import pytest
+    from pydantic import ValidationError
+
     from app.schemas import CaseSchema
 
-    marks = list(_typical_marks(CaseSchema.model_json_schema()))
-    assert len(marks) >= 15, [p for p, _ in marks]
-    for path, node in marks:
-        inside, below, above = node["anyOf"]
-        assert below == {"maximum": inside["minimum"]} and above == {"minimum": inside["maximum"]}, path
-        low = node.get("minimum", node.get("exclusiveMinimum"))
-        assert low is not None and node["maximum"] is not None, path
-        assert low <= inside["minimum"] < inside["maximum"] <= node["maximum"], path
+    schema = CaseSchema.model_json_schema()
+    numbers = list(_number_nodes(schema))
+    reaching = [(p, n) for p, n in numbers if n.get("minimum", n.get("exclusiveMinimum", -1)) < sys.float_info.min]
+    assert len(reaching) >= 20 and all("not" in n for _, n in reaching), [p for p, n in reaching if "not" not in n]
+    assert all("not" not in n for _, n in numbers if n.get("minimum", 0) >= sys.float_info.min)
+    validator = jsonschema_rs.validator_for(schema)
+    case = {"bridge": {"kind": "beam", "length": 20.0, "flexural_rigidity": 1.33e10, "mass_per_length": 1e4},
+            "vehicles": [{"kind": "sdof", "speed": 10.0, "mass": 1e4, "stiffness": 1e6, "damping": 0.0}]}
+    for damping in (0.0, sys.float_info.min, 1e3):
+        case["vehicles"][0]["damping"] = damping
+        assert validator.is_valid(case), damping
+        CaseSchema.model_validate(case)
+    case["vehicles"][0]["damping"] = 1e-310
+    assert not validator.is_valid(case)
+    with pytest.raises(ValidationError, match="subnormal"):
+        CaseSchema.model_validate(case)
 
 
-def test_half_car_per_axle_lists_state_their_length():
+def test_per_axle_lists_state_their_lengths():
     """A half car has two axles: its per-axle lists say so in the schema (minItems = maxItems = 2),
-    and a list of three is refused with the field named."""
+    and a list of three is refused with the field named; a truck's lists hold 2..MAX_AXLES values."""
     import pytest
     from pydantic import ValidationError
 
@@ -72,6 +86,11 @@ def test_half_car_per_axle_lists_state_their_length():
         assert (props[name]["minItems"], props[name]["maxItems"]) == (2, 2), name
     with pytest.raises(ValidationError, match="tyre_stiffness"):
         HalfCarVehicleSchema.model_validate({"kind": "half_car", "speed": 10.0, "tyre_stiffness": [1e6, 1e6, 1e6]})
+    from app.budget import MAX_AXLES
+    from app.schemas.vehicles import TruckVehicleSchema
+
+    truck = TruckVehicleSchema.model_json_schema()["properties"]
+    assert (truck["tyre_damping"]["minItems"], truck["tyre_damping"]["maxItems"]) == (2, MAX_AXLES)
 
 
 def test_examples_still_validate():
