@@ -7,8 +7,10 @@ links from a created job to its status, result, parameters, rerun and deletion.
 
 One check is left out: ``positive_data_acceptance`` (a schema-valid request must be accepted).
 The case schema has rules JSON Schema cannot state: a station must lie on the deck, the stations
-must outnumber the axles on the span, numbers may not be subnormal, and every request is costed
-against the work limits, so schema-valid requests are rightly refused with a (documented) 422.
+must outnumber the axles on the span, a truck's per-axle lists follow its spacings, and every request
+is costed against the work limits, so schema-valid requests are rightly refused with a (documented)
+422 (subnormal numbers, refused too, are stated in the schema). The run prints how many generated
+``POST /api/jobs`` bodies were accepted and what became of those jobs.
 And ``use_after_free``: DELETE of a job that has not finished cancels it (200, ``dismissed``, the
 record kept, as documented) instead of deleting it, so the job is rightly still there afterwards
 (a second DELETE removes it; ``test_api_jobs.py`` covers both). Every response must come within 30 s (the machine is shared with other work).
@@ -73,7 +75,7 @@ def test_every_operation_conforms_to_its_openapi_schema(fuzz_server, tmp_path):
         [_st(), "run", f"{fuzz_server}/openapi.json", "--checks", "all", "--exclude-checks",
          "positive_data_acceptance,use_after_free", "--max-examples", str(MAX_EXAMPLES), "--workers", "1", "--seed", "9",
          "--phases", "examples,coverage,fuzzing,stateful", "--request-timeout", "60", "--max-response-time", "30",
-         "--generation-deterministic", "--report", "junit", "--report-dir", str(report), "--no-color"],
+         "--generation-deterministic", "--report", "junit,har", "--report-dir", str(report), "--no-color"],
         capture_output=True, text=True, timeout=1200, cwd=tmp_path)
     summary = proc.stdout[-6000:]
     assert proc.returncode == 0, summary
@@ -83,3 +85,33 @@ def test_every_operation_conforms_to_its_openapi_schema(fuzz_server, tmp_path):
     status_5xx = [line for line in proc.stdout.splitlines() if re.search(r"\[5\d\d\]", line)]
     assert not status_5xx, status_5xx
     assert "15 selected" in proc.stdout or "selected / " in proc.stdout
+    _report_generated_jobs(report, fuzz_server)
+
+
+#: Fewest generated ``POST /api/jobs`` bodies the CI profile must see accepted (201): at this profile
+#: (seed 9, 12 examples, all phases and modes) 45 of 3 182 were on 2026-12-18; the run prints its count.
+MIN_ACCEPTED_JOBS = 20
+
+
+def _report_generated_jobs(report: Path, base: str) -> None:
+    """How many generated job bodies the service accepted and how many of those jobs ran: printed
+    (``pytest -s``), and at least ``MIN_ACCEPTED_JOBS`` accepted."""
+    import collections
+    import json
+    import urllib.request
+
+    hars = sorted(report.glob("har-*.json")) + sorted(report.glob("*.har"))  # its name: har-<timestamp>.json
+    assert hars, f"schemathesis wrote no HAR report in {report}: {sorted(p.name for p in report.iterdir())}"
+    statuses, created = collections.Counter(), set()
+    for entry in json.loads(hars[-1].read_text(encoding="utf-8"))["log"]["entries"]:
+        request, response = entry["request"], entry["response"]
+        if request["method"] == "POST" and request["url"].split("?")[0].endswith("/api/jobs"):
+            statuses[response["status"]] += 1
+            if response["status"] == 201:
+                created.add(json.loads(response["content"]["text"])["id"])
+    with urllib.request.urlopen(f"{base}/api/jobs?limit=1000", timeout=60) as r:
+        jobs = {j["id"]: j["status"] for j in json.loads(r.read())["items"]}
+    ran = collections.Counter(jobs.get(job_id, "deleted") for job_id in created)
+    print(f"POST /api/jobs: {sum(statuses.values())} generated bodies, statuses {dict(sorted(statuses.items()))}; "
+          f"accepted jobs now {dict(sorted(ran.items()))}")
+    assert statuses[201] >= MIN_ACCEPTED_JOBS, (dict(statuses), dict(ran))
