@@ -56,6 +56,11 @@ _NOT_SUBNORMAL = {"not": {"exclusiveMinimum": -sys.float_info.min, "exclusiveMax
                           "not": {"const": 0}}}
 
 
+#: A file name as the service's confinement accepts it (app.service.confine_path: no NUL byte or other
+#: control character), stated for the OpenAPI document only: the service's own check gives the message.
+FILE_NAME_WORDS = {"pattern": "^[^\\u0000-\\u001f\\u007f]*$"}
+
+
 def _mark_not_subnormal(node) -> None:
     """Add ``_NOT_SUBNORMAL`` to every number schema under ``node`` (a field, a nullable field's branch, a
     list's items) whose range reaches a subnormal, so that the OpenAPI document refuses what the

@@ -7,7 +7,7 @@ from pydantic import Field, model_validator
 
 from core import BeamSpec, ModalFileSpec, PlateSpec, SoftenedZone
 
-from .base import DampingRatio, _Model
+from .base import FILE_NAME_WORDS, DampingRatio, _Model
 from .limits import LIMITS, bounded, check_ratio
 
 Stiffness = Annotated[float, Field(**LIMITS["rotational_stiffness"].field_kwargs())]
@@ -160,7 +160,7 @@ class ModalFileBridgeSchema(_Model):
     __qualname__ = "ModalFileBridge"  # the name the API and error messages use
 
     kind: Literal["modal"]
-    file: str = Field(description="Path to the modes file (.npz, .json or .csv)")
+    file: str = Field(description="Path to the modes file (.npz, .json or .csv)", json_schema_extra=FILE_NAME_WORDS)
     damping_ratio: DampingRatio = Field(0.02, description="Used for modes the file gives no damping for")
     n_modes: int | None = Field(None, ge=1, le=LIMITS["modes_from_file"].hi, description="Use only the first n modes")
 

@@ -5,7 +5,7 @@ from typing import TYPE_CHECKING, Literal
 
 from pydantic import Field, model_validator
 
-from .base import _Model
+from .base import FILE_NAME_WORDS, _Model
 from .bridge import BridgeSchema, MeshSchema
 from .vehicles import VehicleSchema
 
@@ -39,7 +39,8 @@ class IdentificationModelSchema(_Model):
     mesh: MeshSchema | None = Field(None, description="The model's mesh (plate)")
     calibration: CalibrationSchema | None = Field(None, description="Calibrate the model with known trucks first")
     file: str | None = Field(None, description="A calibrated model file written by 'axleload calibrate'; its "
-                                               "bridge and factors replace the fields above")
+                                               "bridge and factors replace the fields above",
+                             json_schema_extra=FILE_NAME_WORDS)
     use: Literal["model", "influence_lines"] = Field(
         "model", description="With 'file': identify through the calibrated model (modes), or through its "
                              "calibrated influence lines alone (no modes; inertia 'none')")

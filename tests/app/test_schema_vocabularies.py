@@ -105,3 +105,23 @@ def test_examples_still_validate():
     assert cases, "no case file under examples/"
     for path in cases:
         CaseSchema.model_validate(json.loads(path.read_text(encoding="utf-8")))
+
+
+def test_file_names_refuse_control_characters_in_the_openapi_document():
+    """The modes file and the identification's model file: the document's pattern refuses a NUL byte
+    or another control character, as the service's confinement does (with its own message)."""
+    import jsonschema_rs
+
+    from app.schemas import CaseSchema
+
+    validator = jsonschema_rs.validator_for(CaseSchema.model_json_schema())
+    case = {"bridge": {"kind": "modal", "file": "deck modes é.json"},
+            "vehicles": [{"kind": "force", "load": 1e4, "speed": 10.0}]}
+    assert validator.is_valid(case)
+    identified = {**case, "stations": [{"name": "s", "x": 1.0}],
+                  "identification": {"stations": ["s"], "method": "crossing", "model": {"file": "model é.json"}}}
+    assert validator.is_valid(identified)
+    for bad in ("a\u0000.json", "a\n.json", "a\u007f.json"):
+        assert not validator.is_valid({**case, "bridge": {"kind": "modal", "file": bad}}), repr(bad)
+        ident = {**identified["identification"], "model": {"file": bad}}
+        assert not validator.is_valid({**identified, "identification": ident}), repr(bad)
