@@ -151,7 +151,8 @@ def test_sweep_of_vehicle_speed_table_chart_and_one_case(dashboard, client, scre
     n_steps = len(client.get(f"/api/jobs/{sweep}/cases/2").json()["time"])
     traces = dashboard.traces("force-chart-0")
     assert {"true", "identified"} <= {t["name"] for t in traces}
-    assert all(t["x"] == n_steps for t in traces)
+    # The band is one closed outline over the span, not one point per step (tests/browser/test_force_bands.py).
+    assert all(t["x"] == n_steps for t in traces if t["name"] != "95 % band")
     assert el("download-csv").get_attribute("href") == f"/api/jobs/{sweep}/cases/2?format=csv"
     assert client.get(el("download-csv").get_attribute("href")).status_code == 200
     assert "current" in rows.nth(2).get_attribute("class")
