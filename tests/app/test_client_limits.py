@@ -103,16 +103,20 @@ def test_a_burst_of_submissions_is_costed_a_few_at_a_time_and_threads_are_bounde
     assert tokens == 4
 
 
-def test_a_large_sweep_is_expanded_on_a_worker_not_in_the_web_process(api, small_case):
+def test_a_large_sweep_is_expanded_on_a_worker_not_in_the_web_process(api, small_case, monkeypatch):
+    """The grid's cases are validated and costed on the plot worker: the web process never runs the
+    expansion (counted in this process; the worker is another one). The CPU times are printed for the
+    record only: in a full test run other tests' threads share this process's CPU clock."""
     import time
 
-    from app.jobs.sweep import expand_grid
+    from app.jobs import sweep as sweep_module
     from app.schemas import SweepSchema
 
     base = small_case()
     base["stations"] = [{"name": f"P{i}", "x": 0.5 + 0.055 * i, "y": 2.0 + (i % 4)} for i in range(200)]
     base["identification"]["stations"] = ["P0"]
     sweep = {"base": base, "grid": {"vehicles.0.speed": [5.0 + 0.01 * i for i in range(300)]}}
+    expand_grid = sweep_module.expand_grid
     with api(executor="process", max_workers=1) as client:
         service = client.app.state.service
         parsed = SweepSchema.model_validate(sweep)
@@ -120,6 +124,8 @@ def test_a_large_sweep_is_expanded_on_a_worker_not_in_the_web_process(api, small
         expand_grid(parsed.base.model_dump(mode="json"), ["vehicles.0.speed"], [parsed.grid["vehicles.0.speed"]],
                     [None], service)
         in_process = time.process_time() - t0
+        here = []
+        monkeypatch.setattr(sweep_module, "expand_grid", lambda *a, **k: here.append(1) or expand_grid(*a, **k))
         t0 = time.process_time()
         resp = client.post("/api/sweeps", json=sweep)
         request_cpu = time.process_time() - t0
@@ -130,5 +136,5 @@ def test_a_large_sweep_is_expanded_on_a_worker_not_in_the_web_process(api, small
         assert bad.status_code == 422 and bad.json()["detail"][0]["loc"][:2] == ["body", "grid"], bad.text
         client.delete(f"/api/jobs/{resp.json()['id']}")
     print(f"expanding 300 cases of 200 stations: {in_process:.2f} s of CPU in process; the request took "
-          f"{request_cpu:.2f} s of the web process's CPU")
-    assert request_cpu < 0.5 * in_process, (request_cpu, in_process)
+          f"{request_cpu:.2f} s of this process's CPU")
+    assert here == [], "the sweep's grid was expanded in the web process"
