@@ -36,8 +36,8 @@ def test_one_client_cannot_fill_the_queue_for_the_others(api, small_case, long_c
             client.delete(f"/api/jobs/{job}")
 
 
-def _sweep(case: dict, speed: float) -> dict:
-    return {"base": case, "grid": {"vehicles.0.speed": [speed]}}
+def _sweep(case: dict, speed: float, n: int = 1) -> dict:
+    return {"base": case, "grid": {"vehicles.0.speed": [speed + k * 1e-4 for k in range(n)]}}
 
 
 def test_200_sweeps_do_not_take_a_web_thread_each(api, small_case, long_case):
@@ -46,7 +46,9 @@ def test_200_sweeps_do_not_take_a_web_thread_each(api, small_case, long_case):
     with api(max_workers=2, max_queued_per_client=1000) as client:
         ids = []
         for i in range(200):
-            resp = client.post("/api/sweeps", json=_sweep(slow, 1.0 + i * 1e-3))
+            # Three cases of about a second each: the 2 workers finish fewer sweeps than are submitted
+            # meanwhile (a submission is checked on the plot worker first), so that most still wait.
+            resp = client.post("/api/sweeps", json=_sweep(slow, 1.0 + i * 1e-3, 3))
             assert resp.status_code == 201, resp.text
             ids.append(resp.json()["id"])
         threads = threading.active_count() - before
