@@ -13,16 +13,13 @@ from core.identification import Problem, get_strategy
 from core.identification.uncertainty import Z95, band_std, bias_scale, force_covariance
 from core.simulation.metrics import constant_error_percent, dynamic_skill, error_percent
 
+from ._two_axles import two_axle_crossing
+
 
 def _problem(rng, sigma, amplitude=0.05):
     """Two axles 4 m apart crossing a 12 m span at 20 m/s, two stations (triangular influence lines), true
     forces that vary slowly about their static loads by ``amplitude`` (0: constant)."""
-    t = np.arange(0.0, 1.0, 1e-3)
-    x = np.stack([-1.0 + 20.0 * t, -5.0 + 20.0 * t], axis=1)
-    on = (x > 0) & (x < 12.0)
-    H = np.zeros((t.size, 2, 2))
-    for s, xs in enumerate((4.0, 6.0)):
-        H[:, s, :] = np.where(x < xs, x * (12.0 - xs), xs * (12.0 - x)) / 12.0 * on
+    t, x, on, H = two_axle_crossing()
     H /= np.max(np.abs(H))
     wave = np.sin(2 * np.pi * np.array([1.5, 2.0])[None, :] * t[:, None])
     F = np.array([60e3, 90e3])[None, :] * (1.0 + amplitude * wave)

@@ -7,15 +7,12 @@ import numpy as np
 from core.studies.intervals import coverage_summary, truck_coverage
 from core.wim.weigh import Z95, static_covariance
 
+from ._two_axles import two_axle_crossing
+
 
 def _problem(rng, loads, sigma):
     # two axles 4 m apart crossing a 12 m span at 20 m/s, two stations: triangular influence lines
-    t = np.arange(0.0, 1.0, 1e-3)
-    x = np.stack([-1.0 + 20.0 * t, -5.0 + 20.0 * t], axis=1)
-    on = (x > 0) & (x < 12.0)
-    H = np.zeros((t.size, 2, 2))
-    for s, xs in enumerate((4.0, 6.0)):
-        H[:, s, :] = np.where(x < xs, x * (12.0 - xs), xs * (12.0 - x)) / 12.0 * on
+    t, x, on, H = two_axle_crossing()
     R = np.einsum("tsa,a->ts", H, loads) + rng.normal(0.0, sigma, (t.size, 2))
     return SimpleNamespace(H=H, R=R, on=on)
 
