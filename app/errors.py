@@ -7,6 +7,7 @@ work that cannot be done now (a 503). :func:`error_text` says why a job failed, 
 from __future__ import annotations
 
 import re
+import sys
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -108,6 +109,12 @@ class Redactor:
         text = self._NOT_A_NUMBER.sub("a value is not a number", text)  # (the value is the file's content)
         text = encodable(text)
         return text if len(text) <= MAX_ERROR_CHARS else text[:MAX_ERROR_CHARS - 1] + "…"
+
+
+def too_many_digits() -> str:
+    """What a user is told of an integer longer than Python reads (its digit limit, without its advice)."""
+    return (f"not valid JSON here: a number has too many digits (at most {sys.get_int_max_str_digits()} digits "
+            "in an integer)")
 
 
 #: What a user is told when the data directory's disk is full (a job's end, a 507).

@@ -9,17 +9,20 @@ from pathlib import Path
 
 import anyio.to_thread
 from fastapi import FastAPI, Request
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from starlette.routing import compile_path
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import OperationalError
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from core import __version__
 from core import CaseError
 
-from .errors import DISK_FULL, DataBudgetFull, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy
+from .errors import (DISK_FULL, DataBudgetFull, FilesMissing, InputError, QueueFull, disk_full, encodable, store_busy,
+                     too_many_digits)
 from .http_cache import BoundedGZipMiddleware, CacheControlMiddleware
 from .routers import bridges, dashboard, files, identify, jobs, models, system, traffic, with_field_locs
 from .quotas import SubmissionGate
@@ -93,6 +96,17 @@ def short_errors(errors) -> list[dict]:
     return out
 
 
+def unreadable_body(exc: BaseException) -> str | None:
+    """Why a JSON body that the framework could not parse (its generic 400) cannot be read, when the reason is
+    one the user can fix: an integer longer than Python reads, or nesting deeper than the parser goes."""
+    cause = exc.__cause__
+    if isinstance(cause, RecursionError):
+        return "not valid JSON here: nested too deeply"
+    if isinstance(cause, ValueError) and "digits" in str(cause):
+        return too_many_digits()
+    return None
+
+
 def create_app(settings: Settings | None = None, service: JobService | None = None) -> FastAPI:
     settings = settings or Settings()
 
@@ -124,6 +138,15 @@ def create_app(settings: Settings | None = None, service: JobService | None = No
     def _redacted(request: Request, message: str) -> str:
         service_ = getattr(request.app.state, "service", None)
         return service_.redact(message) if service_ is not None else encodable(message[:600])
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException):
+        # The framework's 400 for a body it could not parse: a 422 at ``body`` saying why and the limit, when the
+        # user can fix it (without Python's hint on its digit limit); any other HTTP error as the framework has it.
+        msg = unreadable_body(exc) if exc.status_code == 400 else None
+        if msg is None:
+            return await http_exception_handler(request, exc)
+        return JSONResponse(status_code=422, content={"detail": [{"loc": ["body"], "msg": msg, "type": "json_invalid"}]})
 
     @app.exception_handler(CaseError)
     async def _case_error(request: Request, exc: CaseError):

@@ -14,6 +14,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.routing import APIRoute
 from pydantic import ValidationError
 
+from ..errors import too_many_digits
+
 _FIELD_PREFIX = re.compile(r"^(?:Value error, )?([A-Za-z_]\w*(?:\.\w+)*): ")
 
 
@@ -64,5 +66,5 @@ def form_json(text: str, schema, field: str):
     except ValidationError as exc:
         raise RequestValidationError([{**e, "loc": ("body", field, *e["loc"])} for e in exc.errors()]) from None
     except ValueError as exc:  # an integer literal over Python's digit limit
-        msg = "not valid JSON here: a number has too many digits" if "digits" in str(exc) else "not valid JSON"
+        msg = too_many_digits() if "digits" in str(exc) else "not valid JSON"
     raise RequestValidationError([{"loc": ("body", field), "msg": msg, "type": "json_invalid"}])
