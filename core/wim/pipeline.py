@@ -70,7 +70,8 @@ def weigh_events(events: list[Event], installation: Installation, model, model_u
         if trucks:
             try:
                 weighed = weigh_event(model, installation.stations, ev.record,
-                                      [EventVehicle(paths=v.axle_paths, axle_spacings_m=v.spacings_m)
+                                      [EventVehicle(paths=v.axle_paths, axle_spacings_m=v.spacings_m,
+                                                     kinematics_from_records=v.kinematics.source == "records")
                                        for v in ev.vehicles],
                                       response=installation.response, weigh_stations=installation.weigh_stations,
                                       accelerometers=installation.accelerometers, model_uncertainty=model_uncertainty)

@@ -38,7 +38,7 @@ accuracy class.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -47,6 +47,7 @@ from ..errors import CaseError
 from ..identification import IdentificationSettings, Measurements, build_problem, identify
 from ..identification.problem import GROUP_SPACING_M
 from ..vehicles.kinematics import AxlePath
+from .kinematic_error import influence_derivatives, kinematic_columns, vehicle_speed
 
 #: Two-sided 95 % quantile of the standard normal distribution.
 Z95 = 1.959963984540054
@@ -64,10 +65,14 @@ class EventVehicle:
     axle_spacings_m : tuple of float
         Spacing of each consecutive pair of axles (m); groups (tandem, tridem) are axles closer than
         :data:`core.identification.problem.GROUP_SPACING_M`.
+    kinematics_from_records : bool
+        Whether the paths were estimated from the same records (constant speed; no detectors): the
+        intervals then include the kinematics' error (:mod:`core.wim.kinematic_error`).
     """
 
     paths: tuple[AxlePath, ...]
     axle_spacings_m: tuple[float, ...]
+    kinematics_from_records: bool = False
 
 
 @dataclass(frozen=True)
@@ -232,16 +237,26 @@ def static_covariance(problem, max_root: float = MAX_PREWHITEN_ROOT) -> tuple[np
     return W, hac_covariance(A, r, max_root)
 
 
-def static_covariances(problem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def static_covariances(problem, kinematics: Callable[[np.ndarray], np.ndarray] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Moses' constant axle loads (N) and two HAC covariances (N²): for the axles' intervals (roots
     capped at :data:`MAX_PREWHITEN_ROOT`) and for sums of axles, groups and gross weight
-    (:data:`MAX_PREWHITEN_ROOT_SUMS`); the sandwich's parts computed once."""
+    (:data:`MAX_PREWHITEN_ROOT_SUMS`); the sandwich's parts computed once.
+
+    ``kinematics(W)``, when given, returns the design's columns (n_t, n_s, n_θ) of kinematic
+    parameters estimated from the same records (:mod:`core.wim.kinematic_error`): the sandwich is
+    then the joint one of ``[A, J]`` and the covariances its weights' block."""
     W, A, r = _moses_fit(problem)
+    n_a = A.shape[2]
+    if kinematics is not None:
+        J = kinematics(W)
+        if J.shape[2]:
+            A = np.concatenate([A, J * np.any(A != 0, axis=2)[:, :, None]], axis=2)
     bread, g = _sandwich_parts(A, r)
-    C = bread @ long_run_sum(g, MAX_PREWHITEN_ROOT) @ bread
-    if MAX_PREWHITEN_ROOT_SUMS == MAX_PREWHITEN_ROOT:
-        return W, C, C
-    return W, C, bread @ long_run_sum(g, MAX_PREWHITEN_ROOT_SUMS) @ bread
+    roots = (MAX_PREWHITEN_ROOT,) if MAX_PREWHITEN_ROOT_SUMS == MAX_PREWHITEN_ROOT else (
+        MAX_PREWHITEN_ROOT, MAX_PREWHITEN_ROOT_SUMS)
+    C = [(bread @ long_run_sum(g, root) @ bread)[:n_a, :n_a] for root in roots]
+    return W, C[0], C[-1]
 
 
 def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float) -> np.ndarray:
@@ -255,6 +270,26 @@ def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float) -> n
 def _interval(value: float, var: float) -> tuple[float, float]:
     half = Z95 * math.sqrt(max(var, 0.0))
     return (value - half, value + half)
+
+
+def _kinematics_columns(model, stations, weigh_stations, meas, paths, settings, problem,
+                        vehicles: Sequence[EventVehicle], t: np.ndarray):
+    """The callable ``W → J`` of :func:`static_covariances` for the vehicles whose kinematics come
+    from the records (None when there are none)."""
+    starts = np.cumsum([0] + [len(v.paths) for v in vehicles])
+    estimated = [k for k, v in enumerate(vehicles) if v.kinematics_from_records]
+    if not estimated:
+        return None
+    used = [next(s for s in stations if s.name == n) for n in weigh_stations]
+
+    def build(p):
+        return build_problem(model, used, meas, p, settings, all_stations=stations)
+
+    d_x, d_y = influence_derivatives(build, paths, problem.h_scale)
+    axles = [list(range(starts[k], starts[k + 1])) for k in estimated]
+    fronts = [np.asarray(vehicles[k].paths[0].position_x_m, dtype=float) for k in estimated]
+    speeds = [vehicle_speed(x, t) for x in fronts]
+    return lambda W: kinematic_columns(d_x, d_y, W, axles, fronts, speeds)
 
 
 def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle], response: str = "strain",
@@ -312,7 +347,9 @@ def weigh_event(model, stations, record_window, vehicles: Sequence[EventVehicle]
     problem = best.problem if best.problem is not None else build_problem(
         model, [next(s for s in stations if s.name == n) for n in weigh_stations], meas, paths,
         replace(best_settings, influence=best.influence or "auto"), all_stations=stations)
-    _, C, C_sums = static_covariances(problem)
+    _, C, C_sums = static_covariances(problem, _kinematics_columns(
+        model, stations, weigh_stations, meas, paths,
+        replace(moses_settings, influence=best.influence or "auto"), problem, vehicles, t))
     W_best = np.array([ax.static_weight_n for ax in best.axles], dtype=float)
     scale = model_scale_covariance(W_best, model_uncertainty)
     C, C_sums = C + scale, C_sums + scale
