@@ -7,13 +7,13 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Body, HTTPException, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
-from pydantic import BaseModel, ConfigDict, Field, StrictInt
 
 from ..api_models import CASE_RESULT, CREATED, ERRORS, NOT_FOUND, Job
 from ..dashboard import resolve_case, views_file
 from ..deps import ServiceDep
 from ..errors import InputError, ServiceUnavailable
 from ..jobs.layout import layout_task, needs_modes, verdict
+from ..schemas.requests import Table2RequestSchema
 from . import FieldLocRoute
 from .jobs import _created, case_file
 
@@ -77,14 +77,7 @@ def case_views(job_id: str, index: int, service: ServiceDep):
     return _views(views_file(service.job_dir(job_id) / "cases", f"{index:05d}"))
 
 
-class Table2Request(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    seeds: list[Annotated[StrictInt, Field(ge=0)]] = Field(
-        [1, 2, 3, 4, 5], min_length=1, max_length=20, description="Road and noise seeds; each row is their mean")
-
-
 @router.post("/reproductions/table2", response_model=Job, status_code=201, responses=CREATED,
              summary="Reproduce the paper's Table 2 (every row, deflection and strain) as one job")
-def submit_table2(req: Table2Request, service: ServiceDep, response: Response) -> Job:
-    return _created(service.submit("table2", list(req.seeds)), response)
+def submit_table2(req: Table2RequestSchema, service: ServiceDep, response: Response) -> Job:
+    return _created(service.submit("table2", req.resolved_seeds(), req.setting, req.presets), response)
