@@ -17,9 +17,20 @@ import numpy as np
 import pytest
 from scipy.optimize import least_squares
 
-from core import IdentificationSettings, Measurements, Station, build_problem, modal_model, presets
+from core import (
+    IdentificationSettings,
+    Measurements,
+    Station,
+    build_problem,
+    modal_model,
+    presets,
+)
 from core.vehicles.kinematics import AxlePath
-from core.wim.kinematic_error import influence_derivatives, kinematic_columns, vehicle_speed
+from core.wim.kinematic_error import (
+    influence_derivatives,
+    kinematic_columns,
+    vehicle_speed,
+)
 from core.wim.record import StreamRecord
 from core.wim.weigh import Z95, EventVehicle, static_covariances, weigh_event
 
