@@ -63,6 +63,18 @@ def simulated(data: dict, cache_dir: str | bool, limits: dict | None, progress=N
     schema_case = CaseSchema.model_validate(data)
     case = schema_case.to_core()
     model = bridge_model(case.bridge, cache_dir)
-    if limits and data["bridge"].get("kind") == "modal":
-        check_model(schema_case, Limits(**limits), model)
+    if limits:
+        if data["bridge"].get("kind") == "modal":
+            check_model(schema_case, Limits(**limits), model)
+        case = bounded(case, Limits(**limits))
     return case, run_case(case, progress=progress, cache_dir=cache_dir)
+
+
+def bounded(case, limits):
+    """``case`` with its solver held to the service's work limits, RK4's sub-steps counted: a time step
+    too coarse for RK4 is integrated in sub-steps (:func:`core.simulate`), which the costing before
+    submission, not knowing the modes, could not count."""
+    from dataclasses import replace
+
+    return replace(case, settings=replace(case.settings, max_time_steps=limits.max_time_steps,
+                                          max_work=limits.max_solver_work))

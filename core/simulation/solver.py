@@ -10,8 +10,12 @@ Integrators
 -----------
 ``"rk4"``
     Classical fourth-order Runge–Kutta, as in the paper. Conditionally stable: it diverges when
-    ``ω_max · dt`` exceeds ≈ 2.8 (the edge of its stability region on the imaginary axis), so a case
-    with too many modes for its time step is refused with a message saying so.
+    ``ω_max · dt`` exceeds ≈ 2.8 (the edge of its stability region on the imaginary axis). A time
+    step too coarse for it is sub-stepped: the integration runs at ``dt / n`` with the smallest
+    ``n`` that is stable for the bridge's and vehicles' modes and for the coupled system
+    (:mod:`core.simulation.stability`), and the result keeps every ``n``-th step, so its time axis
+    is the one asked for. A stable step (``n = 1``) runs exactly as without sub-steps.
+    ``SolverSettings.max_time_steps`` bounds the steps integrated (sub-steps counted).
 ``"newmark"``
     Average-acceleration Newmark (trapezoidal rule) on the coupled second-order system:
     unconditionally stable, second-order accurate; the choice for many modes.
@@ -42,6 +46,11 @@ log = logging.getLogger(__name__)
 
 #: RK4's stability limit on the imaginary axis is 2√2 ≈ 2.83; keep a small margin.
 RK4_STABILITY_LIMIT = 2.8
+#: Most RK4 sub-steps per output step; a step this much too coarse is better taken by Newmark.
+MAX_RK4_SUBSTEPS = 1000
+#: Largest steps × modes × wheel contacts of a sub-stepped run when its settings give no ``max_work``
+#: (the solver keeps about 32 bytes per unit: ~1.9 GB), so that sub-steps never grow a run unbounded.
+SUBSTEPPED_WORK = 60_000_000
 INTEGRATORS = ("rk4", "newmark")
 STRAIN_FORMULAS = ("exact", "three_node")
 
@@ -70,6 +79,11 @@ class SolverSettings:
         deflections and strains: ``Σ_c P_c · (IS_static − IS_modal)`` at each contact. Truncated modes
         miss most of the local strain under a wheel; this restores it. Applied where the bridge model
         has a static stiffness (plate, beam), not for imported modes.
+    max_time_steps, max_work : int or None
+        Most steps the integrator may take over the crossing, and most steps × modes × wheel
+        contacts, RK4's sub-steps counted (a service's work budget); a case that needs more is
+        refused (``solver.time_step``). None: no limit (a sub-stepped run: at most
+        :data:`SUBSTEPPED_WORK`).
     """
 
     time_step_s: float = 0.001
@@ -79,6 +93,8 @@ class SolverSettings:
     loss_of_contact: bool = True
     static_correction: bool = True
     contact_patch: ContactPatch | None = DEFAULT_PATCH
+    max_time_steps: int | None = None
+    max_work: int | None = None
 
 
 @dataclass(frozen=True)
@@ -194,33 +210,43 @@ def _check_inputs(bridge: ModalModel, vehicles, stations, settings: SolverSettin
     check_layout(bridge, vehicles, stations)
 
 
-def _check_rk4(bridge: ModalModel, models: Sequence[LinearVehicle], dt: float) -> None:
+def _rk4_substeps(bridge: ModalModel, models: Sequence[LinearVehicle], dt: float) -> int:
+    """Sub-steps per output step that keep RK4 inside its stability limit for the bridge's and the
+    vehicles' own modes (1: the step is stable as it is)."""
     w_bridge = float(np.max(bridge.omegas)) if bridge.n_modes else 0.0
     w_vehicle = max((m.max_circular_frequency() for m in models), default=0.0)
-    w_max = max(w_bridge, w_vehicle)
-    if w_max * dt > RK4_STABILITY_LIMIT:
-        where = "bridge mode" if w_bridge >= w_vehicle else "vehicle mode"
-        raise CaseError(
-            "solver.time_step",
-            f"RK4 is unstable here: the highest {where} has ω·dt = {w_max * dt:.3g} > {RK4_STABILITY_LIMIT} "
-            f"(ω = {w_max:.4g} rad/s, dt = {dt:g} s). Use dt ≤ {RK4_STABILITY_LIMIT / w_max:.3g} s, fewer "
-            "modes, or solver.integrator = 'newmark' (unconditionally stable)")
+    return stability.substeps_for(max(w_bridge, w_vehicle) * dt, RK4_STABILITY_LIMIT)
 
 
-def _check_rk4_coupled(dt, omega2, c2, phi, vdphi, contacts: "_Contacts", minv) -> None:
-    """Refuse RK4 when the coupled vehicle–bridge system is unstable at this step."""
-    found = stability.rk4_coupled_check(dt, omega2, c2, phi, vdphi, contacts.dof_map, contacts.stiffness,
+def _coupled_substeps(dt, n_sub, omega2, c2, phi, vdphi, contacts: _Contacts, minv) -> int | None:
+    """None if RK4 at ``dt / n_sub`` is stable for the coupled vehicle–bridge system (tyres on the
+    deflecting deck), else the sub-steps per output step its largest stable step asks for."""
+    found = stability.rk4_coupled_check(dt / n_sub, omega2, c2, phi, vdphi, contacts.dof_map, contacts.stiffness,
                                         contacts.damping, contacts.mass, minv, contacts.damping_matrix,
                                         contacts.stiffness_matrix, contacts.stability_terms)
     if found is None:
+        return None
+    return max(n_sub + 1, math.ceil(dt / (0.95 * found[1])))
+
+
+def _check_steps(settings: SolverSettings, n_t: int, n_sub: int, n_units: int) -> None:
+    """Refuse a crossing whose steps (sub-steps counted) exceed ``settings.max_time_steps``, or whose
+    steps × modes × wheel contacts (``n_units`` per step) exceed ``settings.max_work``
+    (:data:`SUBSTEPPED_WORK` for a sub-stepped run when it is None)."""
+    n_steps = (n_t - 1) * n_sub
+    work_limit = settings.max_work if settings.max_work is not None or n_sub == 1 else SUBSTEPPED_WORK
+    why = (f" (RK4 needs {n_sub} sub-steps per step of {settings.time_step_s:g} s to stay stable)" if n_sub > 1
+           else "")
+    if settings.max_time_steps is not None and n_steps > settings.max_time_steps:
+        over = f"{n_steps:,} time steps{why} exceed the limit of {settings.max_time_steps:,}"
+    elif work_limit is not None and n_steps * n_units > work_limit:
+        over = (f"{n_steps:,} time steps{why} × {n_units} modes × wheel contacts = {n_steps * n_units:,} exceed "
+                f"the solver's work limit of {work_limit:,}")
+    else:
         return
-    z_dt, dt_max = found
-    raise CaseError(
-        "solver.time_step",
-        f"RK4 is unstable here: the coupled vehicle–bridge system (tyres on the deflecting deck) has an "
-        f"eigenvalue with |λ|·dt = {z_dt:.3g} outside RK4's stability region (dt = {dt:g} s). Use "
-        f"dt ≤ {0.95 * dt_max:.3g} s (largest stable step ≈ {dt_max:.3g} s) or solver.integrator = 'newmark' "
-        "(unconditionally stable)")
+    fix = "solver.integrator = 'newmark' (unconditionally stable, no sub-steps), " if n_sub > 1 else ""
+    raise CaseError("solver.time_step", f"{over}; use {fix}a larger time step, fewer modes or a shorter "
+                                        "free_vibration_time")
 
 
 #: Steps between two growth checks of the state.
@@ -266,51 +292,9 @@ def _check_growth(integrator: str, dt: float, t_s: float, q: np.ndarray, z: np.n
                     f"grew beyond {_GROWTH_FACTOR:.0e} times its static scale; {fix}")
 
 
-def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile | RoughnessSpec | None,
-             stations: Sequence[Station] = (), settings: SolverSettings = SolverSettings(),
-             progress: Callable[[float], None] | None = None,
-             initial_state: InitialState | None = None) -> SimulationResult:
-    """Simulate vehicles crossing a bridge.
-
-    Parameters
-    ----------
-    bridge : ModalModel
-        Modes of the bridge (see :mod:`core.bridge`).
-    vehicles : sequence of Vehicle
-    road : RoadProfile, RoughnessSpec or None
-        A given profile, a random roughness to generate over the wheels' paths, or None (smooth).
-    stations : sequence of Station
-        Where deflection, strain and acceleration are reported.
-    settings : SolverSettings
-    progress : callable, optional
-        Called with the fraction done (0..1) as the time loop advances.
-    initial_state : InitialState, optional
-        Where the bridge (and any vehicle given one) starts, instead of at rest: a run split in
-        time continues exactly where the previous part stopped (the integrators are one-step
-        methods). Vehicles without a state start in static equilibrium on the deflected deck.
-
-    Returns
-    -------
-    SimulationResult
-        Time axis from t = 0 until the last axle has left the bridge (plus the free-vibration tail).
-    """
-    _check_inputs(bridge, vehicles, stations, settings)
-    dt = float(settings.time_step_s)
-    models = [v.linear_model() for v in vehicles]
-    if settings.integrator == "rk4":
-        _check_rk4(bridge, models, dt)
-    try:
-        contacts = _contacts_of(tuple(vehicles))
-    except TypeError:  # a vehicle class that is not hashable
-        contacts = _flatten(vehicles, models)
-    duration = crossing_duration_s(vehicles, bridge.length_m, models) + settings.free_vibration_s
-    n_t = int(math.ceil(duration / dt - 1e-9)) + 1
-    time = np.arange(n_t) * dt
-
-    # Contact kinematics at every sub-step: RK4 needs the half steps too (sub-step s ↔ t = s·dt/2),
-    # Newmark only the steps (s ↔ t = s·dt). (2k)·(dt/2) and k·dt are the same double.
-    stride = 2 if settings.integrator == "rk4" else 1
-    t_sub = np.arange(stride * (n_t - 1) + 1) * (dt / stride)
+def _contact_tables(bridge: ModalModel, vehicles, contacts: _Contacts, t_sub: np.ndarray):
+    """Where every contact is at the instants ``t_sub`` (x, speed, y), the mode shapes and speed ×
+    slopes under it (zero off the deck) and whether it is on the deck: ``(x_c, v_c, y_c, phi, vdphi, on)``."""
     x_front = np.stack([v.front_position_m(t_sub) for v in vehicles], axis=1)  # (n_sub, n_veh)
     speed = np.stack([v.speed_at(t_sub) for v in vehicles], axis=1)
     x_c = x_front[:, contacts.vehicle] - contacts.offset_m  # (n_sub, n_c)
@@ -349,6 +333,72 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
             else:
                 phi[steps, c] = shapes[rows]
                 vdphi[steps, c] = slopes[rows] * v_c[steps, c][:, None]
+    return x_c, v_c, y_c, phi, vdphi, on
+
+
+def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile | RoughnessSpec | None,
+             stations: Sequence[Station] = (), settings: SolverSettings = SolverSettings(),
+             progress: Callable[[float], None] | None = None,
+             initial_state: InitialState | None = None) -> SimulationResult:
+    """Simulate vehicles crossing a bridge.
+
+    Parameters
+    ----------
+    bridge : ModalModel
+        Modes of the bridge (see :mod:`core.bridge`).
+    vehicles : sequence of Vehicle
+    road : RoadProfile, RoughnessSpec or None
+        A given profile, a random roughness to generate over the wheels' paths, or None (smooth).
+    stations : sequence of Station
+        Where deflection, strain and acceleration are reported.
+    settings : SolverSettings
+    progress : callable, optional
+        Called with the fraction done (0..1) as the time loop advances.
+    initial_state : InitialState, optional
+        Where the bridge (and any vehicle given one) starts, instead of at rest: a run split in
+        time continues exactly where the previous part stopped (the integrators are one-step
+        methods). Vehicles without a state start in static equilibrium on the deflected deck.
+
+    Returns
+    -------
+    SimulationResult
+        Time axis from t = 0 until the last axle has left the bridge (plus the free-vibration tail).
+    """
+    _check_inputs(bridge, vehicles, stations, settings)
+    dt_out = float(settings.time_step_s)
+    models = [v.linear_model() for v in vehicles]
+    try:
+        contacts = _contacts_of(tuple(vehicles))
+    except TypeError:  # a vehicle class that is not hashable
+        contacts = _flatten(vehicles, models)
+    duration = crossing_duration_s(vehicles, bridge.length_m, models) + settings.free_vibration_s
+    n_t = int(math.ceil(duration / dt_out - 1e-9)) + 1
+    time = np.arange(n_t) * dt_out
+
+    # Contact kinematics at every sub-step: RK4 needs the half steps too (sub-step s ↔ t = s·dt/2),
+    # Newmark only the steps (s ↔ t = s·dt). (2k)·(dt/2) and k·dt are the same double. RK4 at a step
+    # too coarse for it integrates at dt = dt_out / n_sub (n_sub = 1: the step asked for, exactly).
+    rk4 = settings.integrator == "rk4"
+    stride = 2 if rk4 else 1
+    n_sub = _rk4_substeps(bridge, models, dt_out) if rk4 else 1
+    omega2 = bridge.omegas**2
+    c2 = 2.0 * bridge.damping_ratios * bridge.omegas
+    minv = contacts.mass_inverse
+    while True:
+        if n_sub > MAX_RK4_SUBSTEPS:
+            raise CaseError("solver.time_step",
+                            f"RK4 would need {n_sub} sub-steps per step of {dt_out:g} s to stay stable here (at most "
+                            f"{MAX_RK4_SUBSTEPS}); use dt ≤ {dt_out / n_sub:.3g} s or solver.integrator = 'newmark' "
+                            "(unconditionally stable)")
+        _check_steps(settings, n_t, n_sub, max(bridge.n_modes, 1) * contacts.stiffness.size)
+        dt = dt_out / n_sub
+        n_int = (n_t - 1) * n_sub + 1  # steps integrated, the output's every n_sub-th
+        t_sub = np.arange(stride * (n_int - 1) + 1) * (dt / stride)
+        x_c, v_c, y_c, phi, vdphi, on = _contact_tables(bridge, vehicles, contacts, t_sub)
+        more = _coupled_substeps(dt_out, n_sub, omega2, c2, phi, vdphi, contacts, minv) if rk4 else None
+        if more is None:
+            break
+        n_sub = more
 
     profiles = {}  # lateral wheel path (m) → its profile
     r, slope = np.empty_like(x_c), np.empty_like(x_c)
@@ -363,19 +413,15 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     rd = slope * v_c
 
     n_v = contacts.mass.shape[0]
-    q = np.zeros((n_t, n_m))
-    qd = np.zeros((n_t, n_m))
-    qdd = np.zeros((n_t, n_m))
-    z = np.zeros((n_t, n_v))
-    zd = np.zeros((n_t, n_v))
-    zdd = np.zeros((n_t, n_v))
-    forces = np.zeros((n_t, n_c))
-    released = np.zeros((n_t, n_c), dtype=bool)
-    omega2 = bridge.omegas**2
-    c2 = 2.0 * bridge.damping_ratios * bridge.omegas
-    minv = contacts.mass_inverse
-    if settings.integrator == "rk4":
-        _check_rk4_coupled(dt, omega2, c2, phi, vdphi, contacts, minv)
+    n_m, n_c = bridge.n_modes, x_c.shape[1]
+    q = np.zeros((n_int, n_m))
+    qd = np.zeros((n_int, n_m))
+    qdd = np.zeros((n_int, n_m))
+    z = np.zeros((n_int, n_v))
+    zd = np.zeros((n_int, n_v))
+    zdd = np.zeros((n_int, n_v))
+    forces = np.zeros((n_int, n_c))
+    released = np.zeros((n_int, n_c), dtype=bool)
     # At rest in static equilibrium at the start positions. A wheel already on the span meets a
     # bridge deflected under it (the static modal response to the static loads), not a step load;
     # q̇ = 0, which is also where the accelerometer option starts its velocity integral.
@@ -403,8 +449,8 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     _kernels.initial_accelerations(*args, minv, contacts.damping_matrix, contacts.stiffness_matrix, *state)
 
     # Chunks bound how far a diverging run gets before the growth check stops it (and pace progress).
-    n_chunks = max(20 if progress is not None else 1, int(math.ceil((n_t - 1) / _GROWTH_CHECK_STEPS)))
-    edges = [k * (n_t - 1) // n_chunks for k in range(n_chunks + 1)]
+    n_chunks = max(20 if progress is not None else 1, int(math.ceil((n_int - 1) / _GROWTH_CHECK_STEPS)))
+    edges = [k * (n_int - 1) // n_chunks for k in range(n_chunks + 1)]
     limits = _growth_limits(omega2, phi, contacts, r)
     for a, b in zip(edges[:-1], edges[1:]):
         if b <= a:
@@ -415,13 +461,19 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
         else:
             _kernels.newmark_steps(a, b, dt, *args, contacts.mass, minv, contacts.damping_matrix,
                                    contacts.stiffness_matrix, settings.loss_of_contact, *state, stride)
-        _check_growth(settings.integrator, dt, time[b], q[b], z[b], limits)
+        _check_growth(settings.integrator, dt, b * dt, q[b], z[b], limits)
         if progress is not None:
-            progress(b / (n_t - 1))
+            progress(b / (n_int - 1))
 
-    result = _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::stride],
-                              y_c[::stride], phi[::stride], forces, released, q, qd, qdd, z, profile, zd)
+    if n_sub > 1:  # the output steps among the sub-steps
+        q, qd, qdd, z, zd, forces, released = (np.ascontiguousarray(a[::n_sub])
+                                               for a in (q, qd, qdd, z, zd, forces, released))
+    out = stride * n_sub
+    result = _assemble_result(bridge, vehicles, contacts, stations, settings, time, x_c[::out], y_c[::out],
+                              phi[::out], forces, released, q, qd, qdd, z, profile, zd)
     result.extra["road"] = _road_info(road)
+    if n_sub > 1:
+        result.extra["rk4_substeps"] = n_sub
     return result
 
 

@@ -156,6 +156,14 @@ def largest_stable_rk4_step(eigenvalues: np.ndarray) -> float:
     return lo
 
 
+def substeps_for(z_dt: float, limit: float) -> int:
+    """Sub-steps ``n`` that bring ``|λ|·dt = z_dt`` within ``limit`` (``z_dt / n ≤ limit``); 1 when it is."""
+    if not z_dt > limit:
+        return 1
+    n = int(np.ceil(z_dt / limit))
+    return n + 1 if z_dt / n > limit else n
+
+
 def rk4_coupled_check(dt: float, omega2, c2, phi, vdphi, A, kc, cc, mass, minv, damping, stiffness, vehicle=None):
     """None if RK4 at step ``dt`` (s) is stable for the coupled system, else ``(|λ|·dt, dt_max)``.
 

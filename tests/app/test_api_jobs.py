@@ -185,8 +185,10 @@ def test_dismiss_running_and_queued_jobs(api, small_case, long_case, wait_job, t
 
 def test_failed_job_keeps_its_error(api, small_case, wait_job):
     case = small_case()
-    case["solver"]["time_step"] = 0.05  # valid for the schema; RK4 is unstable for the plate's modes
-    with api() as client:
+    # Valid for the schema and the costing before submission (45 steps × 8 modes); RK4 needs 12 sub-steps per step for
+    # the plate's modes, which the run counts against the solver's work limit and fails on.
+    case["solver"]["time_step"] = 0.05
+    with api(max_solver_work=2000) as client:
         job = _submit(client, case)
         done = wait_job(client, job["id"])
         assert done["status"] == "failed"

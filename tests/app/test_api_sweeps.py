@@ -80,11 +80,13 @@ def test_sweep_on_process_pool_and_dask_cluster_agree(api, small_case, wait_job,
 
 
 def test_sweep_keeps_failed_cases_in_its_table(api, small_case, wait_job):
-    """One case fails in the engine (RK4 unstable): its row says why, the other rows are results."""
+    """One case fails in the engine (RK4's sub-steps over the work limit, which the costing before the run cannot
+    count: 12 per step with 8 modes at 0.05 s): its row says why, the other rows are results."""
     base = small_case()
     base["identification"] = None
-    with api() as client:
-        resp = client.post("/api/sweeps", json={"base": base, "grid": {"solver.time_step": [0.002, 0.05]},
+    base["solver"]["time_step"] = 0.05
+    with api(max_solver_work=2000) as client:
+        resp = client.post("/api/sweeps", json={"base": base, "grid": {"bridge.n_modes": [2, 8]},
                                                 "seeds": [1, 2]})
         assert resp.status_code == 201, resp.text
         done = wait_job(client, resp.json()["id"])
@@ -94,9 +96,9 @@ def test_sweep_keeps_failed_cases_in_its_table(api, small_case, wait_job):
         assert done["error"].startswith("2 of 4 cases failed") and "solver.time_step" in done["error"]
         assert done["links"]["result"] == f"/api/jobs/{done['id']}/result"
         table = client.get(f"/api/jobs/{done['id']}/result").json()
-        assert table["parameters"] == ["solver.time_step", "seed"]
-        assert [(r["values"]["solver.time_step"], r["values"]["seed"], r["status"]) for r in table["rows"]] == [
-            (0.002, 1, "successful"), (0.002, 2, "successful"), (0.05, 1, "failed"), (0.05, 2, "failed")]
+        assert table["parameters"] == ["bridge.n_modes", "seed"]
+        assert [(r["values"]["bridge.n_modes"], r["values"]["seed"], r["status"]) for r in table["rows"]] == [
+            (2, 1, "successful"), (2, 2, "successful"), (8, 1, "failed"), (8, 2, "failed")]
         for row in table["rows"][2:]:
             assert "solver.time_step" in row["error"] and "result" not in row
             assert client.get(f"/api/jobs/{done['id']}/cases/{row['index']}").status_code == 404

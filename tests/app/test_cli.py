@@ -56,7 +56,7 @@ def test_modes_command(tmp_path):
     (lambda c: c["vehicles"][0].update(mass=-5.0), "vehicles.0.mass"),
     (lambda c: c["vehicles"][0].update(kind="bicycle"), "vehicles.0"),
     (lambda c: c["solver"].update(time_step=0.0), "solver.time_step"),
-    (lambda c: c["solver"].update(time_step=0.05), "solver.time_step"),  # RK4 unstable
+    (lambda c: c["solver"].update(time_step=0.5), "solver.time_step"),  # over the bound
     (lambda c: c["stations"][0].update(x=20.0), "stations.0"),
     (lambda c: c["bridge"].update(thickness=-1), "bridge.thickness"),
     (lambda c: c["road"].update(roughness="Z"), "road.roughness"),
@@ -347,18 +347,20 @@ def test_no_nan_in_results_when_the_trimmed_window_is_empty(tmp_path):
     assert axle["error_percent_trimmed"] is None or axle["error_percent_trimmed"] >= 0
 
 
-def test_run_refuses_a_coupled_rk4_instability(tmp_path, capsys):
-    """Each check alone passes, the coupled system does not: exit 2 with the fix, no result file (was 2.7e32 mm)."""
+def test_run_sub_steps_a_coupled_rk4_instability(tmp_path, capsys):
+    """Each check alone passes, the coupled system does not (was 2.7e32 mm, then refused): RK4 is sub-stepped,
+    the result keeps the 0.02 s steps asked for and says how many sub-steps each took."""
     case = {"bridge": {"kind": "beam", "length": 10.0, "flexural_rigidity": 1e7, "mass_per_length": 100.0,
                        "n_modes": 1},
             "vehicles": [{"kind": "sdof", "mass": 5000.0, "stiffness": 2e7, "damping": 0.0, "speed": 10.0}],
             "stations": [{"name": "mid", "x": 5.0}],
             "solver": {"time_step": 0.02, "integrator": "rk4"}}
     out = tmp_path / "res.json"
-    assert main(["run", str(write_case(tmp_path, case)), "-o", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "solver.time_step" in err and "newmark" in err and "largest stable step" in err
-    assert not out.exists()
+    assert main(["run", str(write_case(tmp_path, case)), "-o", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["rk4_substeps"] >= 2 and len(result["time"]) == 51
+    # bounded, not diverged: within twice the static midspan deflection P·L³ / (48 EI) = 0.102 m
+    assert max(abs(v) for v in result["stations"]["mid"]["deflection"]) < 2 * 5000 * 9.81 * 10.0**3 / (48 * 1e7)
 
 
 def test_one_shot_commands_run_without_the_cycle_collector_and_restore_it(monkeypatch, capsys):

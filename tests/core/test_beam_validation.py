@@ -87,14 +87,15 @@ def test_sprung_mass_reference_case():
 
 
 def test_rk4_refuses_unstable_step():
+    # 100 modes at dt = 1 ms: RK4 needs ~90 sub-steps per step, over a limit of 10 000 steps for this 1 s crossing
     beam = BeamSpec(length_m=25.0, flexural_rigidity_nm2=3.5e10 * 1.3901, mass_per_length_kg_m=18358.0,
                     n_modes=100).build()
     vehicle = SDOFVehicle(mass_kg=5750.0, stiffness_n_m=1.595e6, speed_m_s=25.0)
     from core.errors import CaseError
     with pytest.raises(CaseError) as err:
-        simulate(beam, [vehicle], None, [], SolverSettings(time_step_s=0.001, integrator="rk4"))
+        simulate(beam, [vehicle], None, [], SolverSettings(time_step_s=0.001, integrator="rk4", max_time_steps=10_000))
     assert err.value.field == "solver.time_step"
-    assert "newmark" in err.value.message
+    assert "newmark" in err.value.message and "sub-steps" in err.value.message
 
 
 def static_beam_deflection(x, a):

@@ -1,6 +1,4 @@
 """Engine edge cases: coupled RK4 stability, divergence, vehicles that start on the span."""
-import re
-
 import numpy as np
 import pytest
 
@@ -18,37 +16,66 @@ def _stiff_tyre_vehicle():
     return SDOFVehicle(mass_kg=5000.0, stiffness_n_m=2e7, speed_m_s=10.0)
 
 
-def test_rk4_refused_when_only_the_coupled_system_is_unstable():
+def test_rk4_sub_steps_when_only_the_coupled_system_is_unstable():
     beam, veh = _light_beam(), _stiff_tyre_vehicle()
     dt = 0.02
-    # Apart, both pass the old check (ω·dt = 0.62 and 1.26 < 2.8) ...
+    # Apart, both pass the modes' check (ω·dt = 0.62 and 1.26 < 2.8) ...
     assert float(np.max(beam.omegas)) * dt < 2.8
     assert veh.linear_model().max_circular_frequency() * dt < 2.8
-    # ... together they do not; the message names the largest stable step and Newmark.
-    with pytest.raises(CaseError) as err:
-        simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=dt))
-    assert err.value.field == "solver.time_step"
-    text = str(err.value)
-    assert "newmark" in text and "coupled" in text
-    dt_max = float(re.search(r"largest stable step ≈ ([0-9.e-]+) s", text).group(1))
-    assert 0.005 < dt_max < dt
+    # ... together they do not: the coupled check asks for sub-steps, and the output keeps dt.
+    res = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=dt))
+    n_sub = res.extra["rk4_substeps"]
+    assert 2 <= n_sub <= 8
+    assert np.allclose(np.diff(res.time_s), dt)
+    lam = stability.coupled_eigenvalues(beam.omegas**2, 2 * beam.damping_ratios * beam.omegas,
+                                        *_frozen_tables(beam), veh.linear_model().axle_dof,
+                                        veh.linear_model().tyre_stiffness_n_m, veh.linear_model().tyre_damping_ns_m,
+                                        np.linalg.inv(veh.linear_model().mass), veh.linear_model().damping,
+                                        veh.linear_model().stiffness, n_samples=101)
+    assert dt / n_sub <= stability.largest_stable_rk4_step(lam)  # the internal step is stable
+    ref = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=dt / 40, integrator="newmark"))
+    peak, peak_ref = res.stations["mid"].deflection_m.max(), ref.stations["mid"].deflection_m.max()
+    assert peak == pytest.approx(peak_ref, rel=0.02)
+    # the same run at the internal step, without sub-steps, sampled at dt: the same numbers
+    fine = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=dt / n_sub))
+    assert "rk4_substeps" not in fine.extra
+    assert np.allclose(fine.stations["mid"].deflection_m[::n_sub], res.stations["mid"].deflection_m,
+                       rtol=1e-9, atol=1e-15)
+    assert np.allclose(fine.axles[0].true_force_n[::n_sub], res.axles[0].true_force_n, rtol=1e-9)
 
 
-def test_rk4_at_the_suggested_step_agrees_with_newmark():
+def _frozen_tables(beam, speed=10.0):
+    x = np.linspace(0.0, beam.length_m, 201)
+    phi = beam.shapes(x, np.zeros_like(x))[:, None, :]
+    return phi, beam.shapes(x, np.zeros_like(x), dx_order=1)[:, None, :] * speed
+
+
+def test_sub_steps_count_against_the_step_limit():
     beam, veh = _light_beam(), _stiff_tyre_vehicle()
-    with pytest.raises(CaseError) as err:
-        simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=0.02))
-    suggested = float(re.search(r"Use dt ≤ ([0-9.e-]+) s", str(err.value)).group(1))
-    rk4 = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=suggested / 4))
-    ref = simulate(beam, [veh], None, [Station("mid", 5.0)],
-                   SolverSettings(time_step_s=suggested / 40, integrator="newmark"))
-    peak_rk4 = rk4.stations["mid"].deflection_m.max()
-    peak_ref = ref.stations["mid"].deflection_m.max()
-    assert peak_rk4 == pytest.approx(peak_ref, rel=0.02)
-    # and the suggestion itself runs (stable, bounded by a few times the static deflection)
-    at_limit = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=suggested))
-    assert np.all(np.isfinite(at_limit.stations["mid"].deflection_m))
-    assert at_limit.stations["mid"].deflection_m.max() < 3 * peak_ref
+    # 1 s crossing at dt = 0.02: 50 output steps, but RK4 takes more
+    with pytest.raises(CaseError, match="sub-steps") as err:
+        simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=0.02, max_time_steps=60))
+    assert err.value.field == "solver.time_step" and "newmark" in str(err.value)
+    ok = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=0.02, max_time_steps=10_000))
+    assert ok.time_s.size == 51
+    # Newmark takes no sub-steps: its 50 steps fit
+    simulate(beam, [veh], None, [Station("mid", 5.0)],
+             SolverSettings(time_step_s=0.02, integrator="newmark", max_time_steps=60))
+
+
+def test_a_bridge_mode_too_fast_for_the_step_is_sub_stepped():
+    # 10 modes of the light beam: ω10 = 100·ω1 ≈ 3100 rad/s, so ω·dt = 31 at dt = 0.01
+    beam = BeamSpec(length_m=10.0, flexural_rigidity_nm2=1e7, mass_per_length_kg_m=100.0, n_modes=10).build()
+    veh = SDOFVehicle(mass_kg=500.0, stiffness_n_m=1e5, speed_m_s=10.0)
+    res = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=0.01))
+    assert res.extra["rk4_substeps"] >= float(np.max(beam.omegas)) * 0.01 / 2.8
+    ref = simulate(beam, [veh], None, [Station("mid", 5.0)], SolverSettings(time_step_s=1e-4, integrator="newmark"))
+    assert res.stations["mid"].deflection_m.max() == pytest.approx(ref.stations["mid"].deflection_m.max(), rel=0.02)
+    # far too coarse for any sub-stepping: refused, naming the step and Newmark
+    stiff = BeamSpec(length_m=0.5, flexural_rigidity_nm2=1e7, mass_per_length_kg_m=1.0, n_modes=20).build()
+    with pytest.raises(CaseError, match="sub-steps per step") as err:
+        simulate(stiff, [MovingForce(load_n=1e3, speed_m_s=1.0)], None, [], SolverSettings(time_step_s=0.1))
+    assert err.value.field == "solver.time_step" and "newmark" in str(err.value)
 
 
 def test_largest_stable_step_matches_the_undamped_oscillator():

@@ -118,7 +118,8 @@ def test_bad_inputs_name_their_field(slab):
         (dict(vehicles=[SDOFVehicle(mass_kg=5000.0, stiffness_n_m=1e6, speed_m_s=1.0, acceleration_m_s2=-1.0)]),
          "vehicles.0.acceleration"),
         (dict(settings=SolverSettings(time_step_s=0.0)), "solver.time_step"),
-        (dict(settings=SolverSettings(time_step_s=0.02)), "solver.time_step"),  # RK4 unstable
+        # RK4 unstable at 0.02 s: its sub-steps exceed a limit the output steps keep within
+        (dict(settings=SolverSettings(time_step_s=0.02, max_time_steps=200)), "solver.time_step"),
         (dict(road=profile_from_samples([0.0, 5.0], [0.0, 0.0])), "road.profile.x"),
     ]
     for override, field in cases:
