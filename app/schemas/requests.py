@@ -41,6 +41,13 @@ class StudyRequestSchema(_Model):
 TABLE2_DEFAULT_SEEDS = {"paper": (1, 2, 3, 4, 5), "field": (6, 7, 8, 9, 10)}
 
 
+def _table2_presets() -> list[str]:
+    """The presets a Table 2 runs (its rows; stated in the OpenAPI document, checked by the validator)."""
+    from core import presets
+
+    return list(presets.names())
+
+
 class Table2RequestSchema(_Model):
     """The paper's Table 2 reproduced as one job (the API's form of ``axleload reproduce table2``)."""
     __qualname__ = "Table2Request"  # the name the API and error messages use
@@ -56,7 +63,7 @@ class Table2RequestSchema(_Model):
                              "nominal pinned slab as the model, detectors, accelerometers S1, S2, S4), deflection, "
                              "before calibration and after the scale and the shape calibrations "
                              "(docs/accuracy.md); about 13 s a preset and seed")
-    presets: list[str] | None = Field(
+    presets: list[Annotated[str, Field(json_schema_extra=lambda s: s.update(enum=_table2_presets()))]] | None = Field(
         None, min_length=1, max_length=20,
         description="The field setting only: the presets to run (default every one), e.g. [\"baseline\"]")
 
@@ -65,9 +72,7 @@ class Table2RequestSchema(_Model):
     def _known_presets(cls, value):
         if value is None:
             return value
-        from core import presets
-
-        names = presets.names()
+        names = _table2_presets()
         unknown = [v for v in value if v not in names]
         if unknown:
             raise ValueError(f"no preset {unknown[0]!r}; the presets are {', '.join(names)}")

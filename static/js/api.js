@@ -104,7 +104,8 @@ export const api = {
     return request("POST", "/api/modes", body);
   },
   identify: (caseFile, csvFile) => request("POST", "/api/identify", caseAndRecords(caseFile, csvFile)),
-  submitTable2: (seeds) => request("POST", "/api/reproductions/table2", {seeds}),
+  /** body: {seeds, setting?, presets?} (POST /api/reproductions/table2). */
+  submitTable2: (body) => request("POST", "/api/reproductions/table2", body),
   /** A calibration job: the case's vehicles cross its bridge alone, their static loads taken as weighed. */
   submitCalibration: (caseFile) => request("POST", "/api/calibrations", caseFile),
   /** The same from measured records of the weighed truck's crossing (a measurements CSV). */

@@ -108,7 +108,11 @@ const VIEWED = ["simulate", "identify", "sweep", "table2", "calibrate", "study",
 /** A one-line description of what a job ran: its vehicles, method, setting (idealised, field-realistic or measured
  * records), inertia, noise, response and error. */
 export function describeJob(job, params) {
-  if (job.kind === "table2") return `table2 · ${params?.seeds?.length ?? "?"} seed(s)`;
+  if (job.kind === "table2") {
+    return [`table2 · ${params?.seeds?.length ?? "?"} seed(s)`,
+            params?.setting === "field" ? `field-realistic (realistic setting 2)${params.presets ? ": "
+              + params.presets.join(", ") : ""}` : null].filter(Boolean).join(" · ");
+  }
   if (job.kind === "study") {
     return [`study · ${params?.trucks ?? "?"} trucks, seed ${params?.seed ?? "?"}`,
             params?.case ? `the form's case, ${caseSetting("study", params.case) ?? "no identification"}`

@@ -391,7 +391,9 @@ async function init() {
     (hl) => { health.textContent = `API ${hl.status} · v${hl.version} · ${hl.executor} executor`; health.dataset.state = "ok"; },
     (err) => { health.textContent = `API unreachable: ${err.message}`; health.dataset.state = "down"; });
   try {
-    form.setSchema(await CaseSchema.load());
+    const schema = await CaseSchema.load();
+    form.setSchema(schema);
+    paper.setSchema(schema.doc);
   } catch (err) {
     form.showMessage(`Could not read the API's schema (${err.message}): choices fall back to their labels.`);
   }

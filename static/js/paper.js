@@ -1,8 +1,10 @@
 // The paper in the page: Table 2 reproduced as a job (ours beside the paper's numbers), and a row's
-// case and force chart on request.
+// case and force chart on request; or the same presets in realistic setting 2 ("field", paper-field.js).
+// The settings are the API's (the request's `setting` enum in /openapi.json).
 import {api} from "./api.js";
 import {drawLines, purge} from "./charts.js";
 import {RunStatus} from "./jobs.js";
+import {fieldTable2View} from "./paper-field.js";
 import {meanStd} from "./sweep-stats.js";
 import {csvLines, fmt, h, saveText} from "./util.js";
 
@@ -19,6 +21,30 @@ const DIFFERENCES = [
     + "whole-crossing method couples them to their neighbours."],
   ["Not given by the paper", "where the vehicles start (here 10 m before the bridge) and the bridge's damping (2 %)."],
 ];
+
+/** What each setting runs (the hint under the controls) and the first seed of its count (as the CLI's). */
+const SETTINGS = {
+  paper: {label: "paper (idealised)", first: 1,
+          hint: "Every case of the paper's Table 2 (and one extra row), deflection and strain, identified with the "
+            + "paper's method and with the whole-crossing method; each value is the mean over the seeds. A row opens "
+            + "its case in the form and its force chart below."},
+  field: {label: "field (realistic setting 2)", first: 6,
+          hint: "Every preset (or the one chosen) on a truth with partly fixed supports and a softened zone, "
+            + "identified through the nominal pinned slab before calibration and after the scale and the shape "
+            + "calibrations, deflection; seeds from 6 (beside docs/accuracy.md's realistic rows). About 13 s a case "
+            + "and seed: one case and one seed is a quick look."},
+};
+
+/** The request's `setting` choices and their default, from the API's schema document (null: not found). */
+export function table2Settings(doc) {
+  const body = doc?.paths?.["/api/reproductions/table2"]?.post?.requestBody?.content?.["application/json"]?.schema;
+  const deref = (n) => (n?.$ref ? n.$ref.replace(/^#\//, "").split("/").reduce((o, k) => o?.[k], doc) : n);
+  const props = deref(body)?.properties;
+  const setting = deref(props?.setting);
+  const presets = (deref(props?.presets)?.anyOf || []).map(deref).find((m) => m?.type === "array");
+  return Array.isArray(setting?.enum) ? {choices: setting.enum, default: setting.default,
+                                         presets: deref(presets?.items)?.enum || []} : null;
+}
 
 /** Mean ± std (n − 1) over the seeds of a row, and their range, as text. */
 function spread(values) {
@@ -49,10 +75,32 @@ export class PaperPanel {
     this.onSubmitted = onSubmitted;
     this.view = root.querySelector('[data-testid="table2-view"]');
     this.seeds = root.querySelector('[data-testid="table2-seeds"]');
+    this.setting = root.querySelector('[data-testid="table2-setting"]');
+    this.presets = root.querySelector('[data-testid="table2-presets"]');
+    this.presetsLabel = root.querySelector('[data-testid="table2-presets-label"]');
+    this.hint = root.querySelector('[data-testid="table2-hint"]');
+    this.setting.addEventListener("change", () => this.settingChanged());
     this.button = root.querySelector('[data-testid="table2-run"]');
     this.status = new RunStatus(root.querySelector('[data-testid="table2-run-card"]'), {prefix: "table2", noun: "Table 2"});
     this.button.addEventListener("click", () => this.run());
     this.view.replaceChildren(h("p", {class: "hint"}, "Run the reproduction (a few seconds), or open a finished table2 job."));
+  }
+
+  /** The settings the API offers and the presets a field run may choose (from its schema document). */
+  setSchema(doc) {
+    const found = table2Settings(doc);
+    if (!found) return;
+    this.setting.replaceChildren(...found.choices.map((c) => h("option", {value: c}, SETTINGS[c]?.label ?? c)));
+    this.setting.value = found.default ?? found.choices[0];
+    this.presets.replaceChildren(h("option", {value: ""}, "every preset"),
+                                 ...found.presets.map((name) => h("option", {value: name}, name)));
+    this.settingChanged();
+  }
+
+  settingChanged() {
+    const field = this.setting.value === "field";
+    this.presets.hidden = this.presetsLabel.hidden = !field;
+    if (this.hint) this.hint.textContent = (SETTINGS[this.setting.value] ?? SETTINGS.paper).hint;
   }
 
   async run() {
@@ -65,7 +113,12 @@ export class PaperPanel {
     this.button.disabled = true;
     let job;
     try {
-      job = await api.submitTable2(Array.from({length: n}, (_, i) => i + 1));
+      const setting = this.setting.value || "paper";
+      const first = SETTINGS[setting]?.first ?? 1;
+      const body = {seeds: Array.from({length: n}, (_, i) => i + first)};
+      if (setting !== "paper") body.setting = setting;
+      if (setting === "field" && this.presets.value) body.presets = [this.presets.value];
+      job = await api.submitTable2(body);
     } catch (err) {
       this.status.root.hidden = false;
       this.status.showError(`Could not start the reproduction: ${err.message}`);
@@ -92,6 +145,10 @@ export class PaperPanel {
   render() {
     const t = this.table;
     for (const div of this.view.querySelectorAll(".plot")) purge(div);
+    if (t.setting === "field") {
+      this.view.replaceChildren(...fieldTable2View(t, this.job));
+      return;
+    }
     const rows = t.rows.map((r, i) => h("tr", {testid: "table2-row", "data-id": r.id, "data-response": r.response, "data-axle": r.axle},
       h("th", {scope: "row"}, r.id), h("td", {}, r.response), h("td", {class: "num"}, String(r.axle + 1)),
       h("td", {class: "num", testid: "paper-value"}, r.paper_percent === null ? "— (not in the paper)" : fmt(r.paper_percent)),
