@@ -1,6 +1,7 @@
 // The results view: true vs identified forces per axle, the error table, station responses, downloads.
 import {caseResultUrl, resultUrl, token} from "./api.js";
 import {drawForceChart, drawLines, drawStationChart, purge, QUANTITIES, setChartCursor} from "./charts.js";
+import {drawGroupCharts, groupSection} from "./group-totals.js";
 import {hasReference, hasTruth, isMeasured, runCaption, runLabel} from "./labels.js";
 import {fmt, formatTime, h, tidy} from "./util.js";
 
@@ -121,6 +122,7 @@ export class ResultsView {
       this.grossTable(result),
       this.cursorBar(result),
       this.forceSection(result),
+      groupSection(result, this, figure),
       this.recordSection(result, views),
       this.stationSection(result, names),
       this.paperFigures(result, views),
@@ -416,6 +418,7 @@ export class ResultsView {
       div.dataset.axle = String(i);
       drawForceChart(div, a, this.result.time, this.axis, this.span, {fullRange: this.fullRange, trim});
     });
+    drawGroupCharts(this.root, this.result, this.axis, this.span, {fullRange: this.fullRange, trim});
   }
 
   recordSection(result, views) {
