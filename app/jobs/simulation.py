@@ -7,6 +7,7 @@ work is a 422, a warning comes back in the new job's ``message`` (and again in t
 """
 from __future__ import annotations
 
+from ..errors import InputError
 from ..schemas import CaseSchema
 from ..tasks import Throttle, bridge_model, deliver, materialised, started, views_dir
 from .base import JobKind, register
@@ -21,6 +22,7 @@ class Simulation(JobKind):
     def submit(self, case: CaseSchema):
         service = self.service
         case = service.check_case(case)
+        check_crossing(case)
         data = case.model_dump(mode="json")
         warnings = check_submitted(service, case, data)
         attachments = service.attachments(data)
@@ -32,6 +34,21 @@ class Simulation(JobKind):
 
     def rerun(self, job):
         return self.submit(CaseSchema.model_validate(job.params["case"]))
+
+
+def check_crossing(case: CaseSchema, prefix: str = "") -> None:
+    """A simulated crossing of a deck the case states (beam, plate) refused before it is queued, as the
+    engine would refuse it: a vehicle starting beyond the deck, or stopping on it (a deceleration that ends
+    its travel before its last axle is off). (A measured record's vehicle may stop: this is the simulation's.)"""
+    from core import CaseError, crossing_duration_s
+
+    length = getattr(case.bridge, "length", None)
+    if length is None:
+        return  # a modes file: its length is known once read, and the run checks it
+    try:
+        crossing_duration_s([v.to_core() for v in case.vehicles], length)
+    except CaseError as exc:
+        raise InputError(prefix + exc.field, exc.message) from None
 
 
 def run_case_task(case_data: dict, out_dir: str | None, cache_dir: str | bool, stem: str = "result",

@@ -35,6 +35,19 @@ def check_stations(stations, bridge) -> list[str]:
     return names
 
 
+def check_wheels(vehicles, length: float, width: float) -> None:
+    """Every vehicle's wheels within the width of a deck the case states (a plate's; a beam has none), as the
+    engine checks them before a run or an identification, so that such a case is a 422, not a failed job."""
+    from types import SimpleNamespace
+
+    from core import CaseError, check_layout
+
+    try:
+        check_layout(SimpleNamespace(length_m=length, width_m=width), [v.to_core() for v in vehicles], ())
+    except CaseError as exc:
+        raise ValueError(f"{exc.field}: {exc.message}") from None
+
+
 class CaseSchema(_Model):
     """One crossing: a bridge, vehicles, the road, where to measure, and how to solve."""
     __qualname__ = "Case"  # the name the API and error messages use
@@ -50,6 +63,8 @@ class CaseSchema(_Model):
     def _station_names(self):
         names = check_stations(self.stations, self.bridge)
         extent = _deck_extent(self.bridge)
+        if extent is not None:
+            check_wheels(self.vehicles, *extent)
         if self.identification is not None:
             for field_name in ("stations", "accelerometers"):
                 unknown = [n for n in getattr(self.identification, field_name) if n not in names]
