@@ -12,7 +12,15 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from core import CaseError, Installation, Lane, SensorNoise, TemperatureSpec, TrafficSpec, roughness_coefficient
+from core import (
+    CaseError,
+    Installation,
+    Lane,
+    SensorNoise,
+    TemperatureSpec,
+    TrafficSpec,
+    roughness_coefficient,
+)
 
 from .base import _Model
 from .bridge import BridgeSchema
@@ -187,6 +195,42 @@ class TemperatureSchema(_Model):
                                offset_k=self.offset)
 
 
+class TemperatureCompensationSchema(_Model):
+    """The weighing compensated for the deck's temperature: its measured temperature over the record
+    and how its stiffness follows it (the weights times ``1 + stiffness_per_kelvin · (T − reference)``)."""
+    __qualname__ = "TemperatureCompensation"  # the name the API and error messages use
+
+    stiffness_per_kelvin: float = Field(ge=-0.05, le=0.05, allow_inf_nan=False, description="Relative change of "
+                                        "the deck's stiffness per kelvin (1/K; -0.003: 0.3 % softer per kelvin "
+                                        "warmer), e.g. from calibrations at several temperatures")
+    reference: float = Field(ge=-60, le=80, allow_inf_nan=False, description="The deck's temperature when the "
+                             "model was calibrated (°C)")
+    deck: float | None = Field(None, ge=-60, le=80, allow_inf_nan=False, description="The deck's temperature "
+                               "over the whole record (°C); or give readings")
+    readings: list[tuple[Annotated[float, Field(allow_inf_nan=False)],
+                         Annotated[float, Field(ge=-60, le=80, allow_inf_nan=False)]]] | None = Field(
+        None, min_length=1, max_length=100_000, description="The deck's measured temperature as (time s on the "
+        "record's clock, °C) readings, times increasing; interpolated linearly, held beyond the first and last")
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.deck is None) == (self.readings is None):
+            raise ValueError("give the deck's temperature either as deck (one value) or as readings, not "
+                             f"{'both' if self.deck is not None else 'neither'}")
+        core = self.to_core()
+        try:
+            Installation.check_compensation(core["stiffness_per_kelvin"], core["reference_temperature_c"], core["deck_temperature_c"])
+        except CaseError as exc:
+            raise ValueError(f"{exc.field.removeprefix('temperature_compensation.')}: {exc.message}") from None
+        return self
+
+    def to_core(self) -> dict:
+        """The :class:`~core.wim.installation.Installation`'s compensation fields."""
+        readings = ((0.0, self.deck),) if self.deck is not None else tuple((t, c) for t, c in self.readings)
+        return {"stiffness_per_kelvin": self.stiffness_per_kelvin, "reference_temperature_c": self.reference,
+                "deck_temperature_c": readings}
+
+
 class WimCaseSchema(_Model):
     """A weigh-in-motion installation, and the traffic and noise of a simulated stream over it."""
     __qualname__ = "WimCase"  # the name the API and error messages use
@@ -200,6 +244,8 @@ class WimCaseSchema(_Model):
     noise: WimNoiseSchema = WimNoiseSchema()
     temperature: TemperatureSchema = Field(TemperatureSchema(), description="A simulated stream's bridge "
                                            "stiffness following the deck's temperature (off by default)")
+    temperature_compensation: TemperatureCompensationSchema | None = Field(
+        None, description="The weighing compensated for the deck's measured temperature (none by default)")
     solver: SolverSchema = SolverSchema()
     sample_rate: float = Field(500.0, gt=0, le=20000, description="The record's sampling rate (Hz); 1/sample_rate "
                                                                   "must be a whole number of solver time steps")
@@ -245,4 +291,5 @@ class WimCaseSchema(_Model):
                             weigh_stations=tuple(self.identification.stations), response=self.identification.response,
                             accelerometers=tuple(self.identification.accelerometers), kinematics=self.kinematics.source,
                             detector_positions_m=tuple(self.kinematics.positions) if detectors else (),
-                            axle_stations=() if detectors else tuple(self._axle_stations()))
+                            axle_stations=() if detectors else tuple(self._axle_stations()),
+                            **(self.temperature_compensation.to_core() if self.temperature_compensation else {}))

@@ -6,13 +6,54 @@ known by its centre line ``y`` across the deck and by its index in :attr:`Instal
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..errors import CaseError
 from ..responses.stations import Station
 
 #: Where a vehicle's axles, speed and spacings come from.
 KINEMATICS_SOURCES = ("detectors", "records")
+#: Deck temperatures accepted by the temperature compensation (°C), and the largest change of
+#: stiffness it may apply (a share: beyond it the coefficient or the readings are wrong).
+TEMPERATURE_RANGE_C, MAX_STIFFNESS_CHANGE = (-60.0, 80.0), 0.5
+#: The field the temperature compensation's errors name (the case file's block).
+COMPENSATION_FIELD = "temperature_compensation"
+
+
+def check_compensation(stiffness_per_kelvin: float, reference_c: float, readings) -> None:
+    """The temperature compensation's inputs (:class:`Installation`), checked; errors name the case
+    file's field (``temperature_compensation.…``) and the limit."""
+    f = COMPENSATION_FIELD
+    lo, hi = TEMPERATURE_RANGE_C
+    k = stiffness_per_kelvin
+    if not (math.isfinite(k) and abs(k) <= 0.05):
+        raise CaseError(f"{f}.stiffness_per_kelvin", f"must be within -0.05 and 0.05 per kelvin, got {k!r}")
+    if not (math.isfinite(reference_c) and lo <= reference_c <= hi):
+        raise CaseError(f"{f}.reference", f"must be within {lo:g} and {hi:g} °C, got {reference_c!r}")
+    if k == 0.0:
+        return
+    if not readings:
+        raise CaseError(f"{f}.readings", "compensating the temperature needs the deck's measured temperature: "
+                        "one reading or (time, °C) readings over the record")
+    previous = -math.inf
+    for i, reading in enumerate(readings):
+        if len(reading) != 2:
+            raise CaseError(f"{f}.readings.{i}", f"a reading is (time s, temperature °C), got {reading!r}")
+        t, temp = (float(v) for v in reading)
+        if not (math.isfinite(t) and t > previous):
+            raise CaseError(f"{f}.readings.{i}", f"times must be finite and increasing, got {t!r} after {previous!r}")
+        if not (math.isfinite(temp) and lo <= temp <= hi):
+            raise CaseError(f"{f}.readings.{i}", f"the deck's temperature must be within {lo:g} and {hi:g} °C, "
+                            f"got {temp!r}")
+        change = abs(k * (temp - reference_c))
+        if change > MAX_STIFFNESS_CHANGE:
+            raise CaseError(f"{f}.readings.{i}", f"{temp:g} °C changes the stiffness by {100 * change:.3g} % from the "
+                            f"reference {reference_c:g} °C; at most {100 * MAX_STIFFNESS_CHANGE:g} % is accepted "
+                            "(|stiffness_per_kelvin · (T − reference)| ≤ 0.5)")
+        previous = t
 
 
 @dataclass(frozen=True)
@@ -48,6 +89,15 @@ class Installation:
     axle_stations : tuple of str
         Stations whose records show each axle as a sharp feature (strain gauges near the entry
         support), used when ``kinematics == "records"``.
+    stiffness_per_kelvin : float
+        Temperature compensation: the relative change of the deck's stiffness per kelvin (1/K,
+        negative when it softens as it warms); 0 (the default): no compensation.
+    reference_temperature_c : float
+        The deck's temperature when the model was calibrated (°C).
+    deck_temperature_c : tuple of (float, float)
+        The deck's measured temperature over the record: ``(time_s, °C)`` readings on the record's
+        clock, times increasing, interpolated linearly and held beyond the first and last; a single
+        reading holds for the whole record. Needed when ``stiffness_per_kelvin`` is not 0.
     """
 
     bridge: object
@@ -59,8 +109,12 @@ class Installation:
     kinematics: str = "detectors"
     detector_positions_m: tuple[float, ...] = ()
     axle_stations: tuple[str, ...] = ()
+    stiffness_per_kelvin: float = 0.0
+    reference_temperature_c: float = 20.0
+    deck_temperature_c: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self):
+        self._check_compensation()
         names = [s.name for s in self.stations]
         if len(set(names)) != len(names):
             raise CaseError("stations", "station names must be unique")
@@ -78,6 +132,29 @@ class Installation:
             raise CaseError("kinematics.positions", "axle detectors need at least two positions along the road")
         if self.kinematics == "records" and not self.axle_stations:
             raise CaseError("kinematics.stations", "finding axles from the records needs stations to find them with")
+
+    def _check_compensation(self) -> None:
+        check_compensation(self.stiffness_per_kelvin, self.reference_temperature_c, self.deck_temperature_c)
+
+    #: :func:`check_compensation`, for those who hold only the class (the case file's schema).
+    check_compensation = staticmethod(check_compensation)
+
+    @property
+    def compensates_temperature(self) -> bool:
+        """Whether the weights are compensated for the deck's temperature."""
+        return self.stiffness_per_kelvin != 0.0
+
+    def deck_temperature_at(self, time_s: float) -> float:
+        """The deck's temperature at ``time_s`` (°C, record clock): the readings interpolated."""
+        t, temp = np.asarray(self.deck_temperature_c, dtype=float).T
+        return float(np.interp(float(time_s), t, temp))
+
+    def stiffness_factor(self, time_s: float) -> float:
+        """The deck's stiffness at ``time_s`` over its stiffness at the calibration,
+        ``1 + stiffness_per_kelvin · (T(t) − T_ref)`` (1 without compensation)."""
+        if not self.compensates_temperature:
+            return 1.0
+        return 1.0 + self.stiffness_per_kelvin * (self.deck_temperature_at(time_s) - self.reference_temperature_c)
 
     def station(self, name: str) -> Station:
         return next(s for s in self.stations if s.name == name)

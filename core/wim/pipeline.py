@@ -20,7 +20,7 @@ from ..errors import CaseError
 from .events import LIGHT_GROSS_N, Event, FindSettings, find_vehicles
 from .installation import Installation
 from .record import StreamRecord
-from .weigh import EventVehicle, weigh_event
+from .weigh import EventVehicle, scaled_weights, weigh_event
 
 #: Default window and overlap (s) of :func:`weigh_file`: an event shorter than half the overlap is
 #: always whole in one window and taken from exactly one.
@@ -78,6 +78,12 @@ def weigh_events(events: list[Event], installation: Installation, model, model_u
             except CaseError as exc:  # an event the records cannot resolve: say so, go on with the rest
                 row["warnings"].append(f"not weighed: {exc}")
                 weighed = None
+            if weighed is not None and installation.compensates_temperature:
+                # the deck's stiffness at the event's middle, from its measured temperature
+                factor = installation.stiffness_factor(0.5 * (ev.start_s + ev.end_s))
+                weighed = replace(weighed, vehicles=[scaled_weights(w, factor) for w in weighed.vehicles])
+                row.update(deck_temperature_c=installation.deck_temperature_at(0.5 * (ev.start_s + ev.end_s)),
+                           stiffness_factor=factor)
             if weighed is not None:
                 row["residual_percent"] = weighed.residual_percent
                 light = [i for i in trucks if weighed.vehicles[i].gross_weight_n < light_gross_n]
@@ -119,8 +125,16 @@ def weigh_record(record: StreamRecord, installation: Installation, model=None,
                        light_gross_n=settings.light_gross_n)
     out.update(record={"start_s": float(record.t0_s), "duration_s": float(record.duration_s),
                        "channels": sorted(record.channels)},
-               kinematics=installation.kinematics, model=model_label)
+               kinematics=installation.kinematics, model=model_label, **_compensation(installation))
     return out
+
+
+def _compensation(installation: Installation) -> dict:
+    """The result's note of the temperature compensation (nothing when there is none)."""
+    if not installation.compensates_temperature:
+        return {}
+    return {"temperature_compensation": {"stiffness_per_kelvin": installation.stiffness_per_kelvin,
+                                         "reference_c": installation.reference_temperature_c}}
 
 
 def weigh_file(path, installation: Installation, model=None, settings: FindSettings = FindSettings(),
@@ -220,6 +234,6 @@ def merge_windows(ranges: list[dict], installation: Installation,
     if start is None or end is None:
         raise CaseError("measurements", "the record holds no samples")
     out.update(record={"start_s": float(start), "duration_s": float(end - start)},
-               kinematics=installation.kinematics, model=model_label)
+               kinematics=installation.kinematics, model=model_label, **_compensation(installation))
     return out
 

@@ -267,6 +267,19 @@ def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float) -> n
     return (model_uncertainty ** 2) * np.outer(w, w)
 
 
+def scaled_weights(weights: VehicleWeights, factor: float) -> VehicleWeights:
+    """A vehicle's weights, their intervals and forces times ``factor`` (the deck's stiffness at the
+    weighing over its stiffness at the calibration: a stiffer deck responds less, so the model
+    calibrated softer under-weighs by that factor; :meth:`core.wim.installation.Installation.stiffness_factor`)."""
+    f = float(factor)
+    return replace(weights, axle_loads_n=weights.axle_loads_n * f, axle_load_interval_n=weights.axle_load_interval_n * f,
+                   group_loads_n=weights.group_loads_n * f, group_load_interval_n=weights.group_load_interval_n * f,
+                   gross_weight_n=weights.gross_weight_n * f,
+                   gross_weight_interval_n=tuple(v * f for v in weights.gross_weight_interval_n),
+                   moses_axle_loads_n=weights.moses_axle_loads_n * f, moses_gross_weight_n=weights.moses_gross_weight_n * f,
+                   forces_n=weights.forces_n * f, std_n=weights.std_n * f)
+
+
 def _interval(value: float, var: float) -> tuple[float, float]:
     half = Z95 * math.sqrt(max(var, 0.0))
     return (value - half, value + half)
