@@ -28,6 +28,11 @@ def test_a_field_table2_job_runs_the_preset_before_and_after_calibration(api, wa
         table = client.get(f"/api/jobs/{job['id']}/result").json()
         assert client.get(f"/api/jobs/{job['id']}/case").json() == {"seeds": [6], "setting": "field",
                                                                     "presets": ["baseline"]}
+        # A rerun runs the same setting, presets and seeds: the same numbers.
+        again = client.post(f"/api/jobs/{job['id']}/rerun")
+        assert again.status_code == 201, again.text
+        assert wait_job(client, again.json()["id"], timeout=300)["status"] == "successful"
+        rerun = client.get(f"/api/jobs/{again.json()['id']}/result").json()
     assert table["setting"] == "field" and table["seeds"] == [6]
     rows = table["rows"]
     assert {r["id"] for r in rows} == {"baseline"} and [r["axle"] for r in rows] == [0]
@@ -39,6 +44,8 @@ def test_a_field_table2_job_runs_the_preset_before_and_after_calibration(api, wa
     assert row["shape_crossing_percent"] < row["scale_crossing_percent"] < row["before_crossing_percent"], row
     (calibration,) = row["calibration_per_seed"]
     assert 0.0 < calibration["shape"]["update"]["moment_reduction"] < 0.5
+    assert rerun["setting"] == "field" and rerun["seeds"] == [6]
+    assert rerun["rows"] == rows
 
 
 @pytest.mark.parametrize("setting", ["realistic", "Field", "", 2])
