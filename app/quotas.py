@@ -8,12 +8,15 @@ request (the CLI, a requeue at start-up) have no client and only the queue's cap
 :class:`ClientQueues` keeps, per client, the ids of the jobs it submitted that may still be waiting
 (``accepted``); a submission beyond ``max_queued_per_client`` is a :class:`~app.errors.TooManyQueued`
 (a 429 with ``Retry-After`` naming ``AXLELOAD_MAX_QUEUED_PER_CLIENT``). The ids are kept in this
-process: services sharing a job store each count the submissions they received.
+process: services sharing a job store each count the submissions they received. At most
+:data:`MAX_CLIENTS` clients are kept: past that, those with no job still waiting are forgotten, then
+(when still too many wait) the least recently seen, so that a stream of new addresses cannot grow it.
 """
 from __future__ import annotations
 
 import asyncio
 import threading
+from collections import OrderedDict
 from contextvars import ContextVar
 from typing import TYPE_CHECKING
 
@@ -21,6 +24,9 @@ from .errors import TooManyQueued
 
 if TYPE_CHECKING:
     from .store import JobStore
+
+#: Most clients whose waiting jobs are counted at once (each keeps at most its limit of job ids).
+MAX_CLIENTS = 4096
 
 #: The client of the request being served (its address), or None outside a request.
 CLIENT: ContextVar[str | None] = ContextVar("axleload_client", default=None)
@@ -35,10 +41,13 @@ def client_of(scope) -> str | None:
 class ClientQueues:
     """Per-client count of jobs waiting to run, against ``limit``."""
 
-    def __init__(self, store: JobStore, limit: int):
-        self.store, self.limit = store, limit
-        self._jobs: dict[str, list[str]] = {}
+    def __init__(self, store: JobStore, limit: int, max_clients: int = MAX_CLIENTS):
+        self.store, self.limit, self.max_clients = store, limit, max_clients
+        self._jobs: OrderedDict[str, list[str]] = OrderedDict()  # least recently seen first
         self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._jobs)
 
     def check(self, client: str | None) -> None:
         """Refuse (:class:`TooManyQueued`) a new job of ``client`` when it has ``limit`` jobs waiting."""
@@ -58,9 +67,28 @@ class ClientQueues:
                                     f"(AXLELOAD_MAX_QUEUED_PER_CLIENT) is {self.limit}; submit again later")
 
     def add(self, client: str | None, job_id: str) -> None:
-        if client is not None:
-            with self._lock:
-                self._jobs.setdefault(client, []).append(job_id)
+        if client is None:
+            return
+        with self._lock:
+            self._jobs.setdefault(client, []).append(job_id)
+            self._jobs.move_to_end(client)
+            if len(self._jobs) > self.max_clients:
+                self._shrink()
+
+    def _shrink(self) -> None:
+        """Forget the clients none of whose jobs still wait, then the least recently seen, down to three
+        quarters of :attr:`max_clients` (so that this runs once per many new clients, not at each)."""
+        keep = self.max_clients * 3 // 4
+        ids = [i for jobs in self._jobs.values() for i in jobs]
+        waiting = self.store.unfinished_among(ids, ("accepted",))
+        for client in list(self._jobs):
+            still = [i for i in self._jobs[client] if i in waiting]
+            if still:
+                self._jobs[client] = still
+            else:
+                del self._jobs[client]
+        while len(self._jobs) > keep:
+            self._jobs.popitem(last=False)
 
 
 class SubmissionGate:

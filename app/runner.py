@@ -22,6 +22,7 @@ when the job is no longer wanted.
 from __future__ import annotations
 
 import abc
+import inspect
 import logging
 import multiprocessing
 import os
@@ -30,7 +31,7 @@ import threading
 import time
 import uuid
 from collections import deque
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +40,8 @@ BLAS_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREAD
 POLL_S = 0.05
 #: How often a worker checks that the service that started it is still there (s).
 PARENT_CHECK_S = 0.5
+#: How long a shutdown waits for running threads and Dask tasks to stop at their next progress report (s).
+STOP_WAIT_S = 10.0
 
 
 def _cap_blas() -> None:
@@ -96,25 +99,55 @@ def _picklable(exc: BaseException) -> BaseException:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
 
 
+def _takes_progress(fn) -> bool:
+    """Whether ``fn`` has a ``progress`` parameter (a thread then gets one, so that a shutdown can stop it)."""
+    try:
+        return "progress" in inspect.signature(fn).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        return False
+
+
 # ----------------------------------------------------------------------------------------------
 # Threads
 class InlineRunner(Runner):
+    """Threads of this process: a running task stops at its next progress report once cancelled or shut down
+    (:class:`JobCancelled`); :meth:`shutdown` waits for that, at most ``stop_wait_s``."""
+
     name = "inline"
 
-    def __init__(self, max_workers: int = 2):
+    def __init__(self, max_workers: int = 2, stop_wait_s: float = STOP_WAIT_S):
         self._pool = ThreadPoolExecutor(max_workers=max_workers, thread_name_prefix="axleload-job")
         self._n = max_workers
+        self._stop_wait_s = stop_wait_s
+        self._closed = threading.Event()
+        self._lock = threading.Lock()
+        self._unfinished: set[Future] = set()
 
     def submit(self, fn, *args, on_progress=None, **kwargs) -> Future:
-        if on_progress is not None:
-            def progress(fraction: float) -> None:
-                if on_progress(fraction) is False:
-                    raise JobCancelled()
+        closed = self._closed
+
+        def progress(fraction: float) -> None:
+            if closed.is_set() or on_progress is not None and on_progress(fraction) is False:
+                raise JobCancelled()
+
+        if on_progress is not None or _takes_progress(fn):
             kwargs["progress"] = progress
-        return self._pool.submit(fn, *args, **kwargs)
+        with self._lock:
+            if closed.is_set():
+                raise RuntimeError("the runner is shut down")
+            future = self._pool.submit(fn, *args, **kwargs)
+            self._unfinished.add(future)
+        future.add_done_callback(self._unfinished.discard)
+        return future
 
     def shutdown(self) -> None:
+        with self._lock:
+            self._closed.set()
+            unfinished = list(self._unfinished)
         self._pool.shutdown(wait=False, cancel_futures=True)
+        _done, running = wait([f for f in unfinished if not f.cancelled()], timeout=self._stop_wait_s)
+        if running:
+            log.warning("shutdown: %d task(s) still running after %.0f s", len(running), self._stop_wait_s)
 
     @property
     def workers(self) -> int:
@@ -478,6 +511,7 @@ class DaskRunner(Runner):
         self.client = Client(address, set_as_default=False)
         self._handlers: dict[str, object] = {}
         self._keys: dict[int, str] = {}
+        self._futures: dict[str, object] = {}  # key → future, while it is unfinished (a shutdown stops them)
         self._cancelled: set[str] = set()
         self._lock = threading.Lock()
         # Progress handlers write to the store: off the client's event loop.
@@ -501,6 +535,7 @@ class DaskRunner(Runner):
         future = self.client.submit(fn, *args, pure=False, key=key, **kwargs)
         with self._lock:
             self._keys[id(future)] = key
+            self._futures[key] = future
         future.add_done_callback(self._forget)
         return future
 
@@ -510,6 +545,7 @@ class DaskRunner(Runner):
         with self._lock:
             key = self._keys.pop(id(future), None)
             self._handlers.pop(key, None)
+            self._futures.pop(key, None)
             was_cancelled = key in self._cancelled
             self._cancelled.discard(key)
         if was_cancelled:
@@ -530,8 +566,20 @@ class DaskRunner(Runner):
         future.cancel()
 
     def shutdown(self) -> None:
+        """Stop this service's tasks on the cluster (which outlives it) at their next report, then disconnect."""
+        from distributed import Event
+        from distributed import wait as dask_wait
+
+        with self._lock:
+            futures = list(self._futures.values())
         try:
+            for future in (f for f in futures if not f.done()):
+                Event(future.key, client=self.client).set()
+            if futures:
+                dask_wait(futures, timeout=STOP_WAIT_S)  # (past it a TimeoutError: closing the client releases them)
             self.client.unsubscribe_topic(PROGRESS_TOPIC)
+        except Exception as exc:  # noqa: BLE001 - the scheduler may be gone already, or the tasks still run
+            log.warning("shutdown: the Dask tasks could not all be stopped: %r", exc)
         finally:
             self.client.close()
             self._progress_pool.shutdown(wait=False)

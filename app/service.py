@@ -112,9 +112,11 @@ class JobService:
         interrupted = self.store.interrupt_own(SHUTDOWN_MESSAGE, SHUTDOWN_ERROR)
         if interrupted:
             log.warning("shutdown: %d queued or running job(s) marked failed (%s)", len(interrupted), SHUTDOWN_MESSAGE)
-        self.runner.shutdown()
+        self.runner.shutdown()  # the running work stops (on every executor), the queued is dropped
         if self.plot_runner is not self.runner:
             self.plot_runner.shutdown()
+        for kind in self.kinds.values():
+            kind.close()
         self._closed_kinds(interrupted)
         self._maintenance.join(timeout=5)
         self.store.checkpoint()
@@ -378,7 +380,7 @@ class JobService:
         status = self.store.status(job_id)
         if status is None:
             shutil.rmtree(self.job_dir(job_id), ignore_errors=True)
-        elif status == "dismissed":
+        elif status == "dismissed" or status == "failed" and self.closing:  # (failed by the shutdown)
             for suffix in ("json", "npz"):
                 self.result_file(job_id, suffix).unlink(missing_ok=True)
 

@@ -89,6 +89,9 @@ class JobKind(abc.ABC):
             return budget.case_output_bytes(case, self.service.limits)
         return DEFAULT_OUTPUT_BYTES
 
+    def close(self) -> None:
+        """The service shuts down (its runner already stopped): stop what the kind runs of its own (threads)."""
+
     def interrupted(self, job_id: str) -> None:
         """A job of this kind was found unfinished at start-up (its service died); it is failed now."""
 

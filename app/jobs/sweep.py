@@ -17,7 +17,7 @@ import itertools
 import json
 import logging
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from concurrent.futures import TimeoutError as FutureTimeout
 from pathlib import Path
 
@@ -29,7 +29,7 @@ from core import write_json_atomic
 from .. import budget, tasks
 from ..budget import Limits
 from ..errors import InputError, ServiceUnavailable, error_text
-from ..runner import JobCancelled, WorkerDied
+from ..runner import STOP_WAIT_S, JobCancelled, WorkerDied
 from ..schemas import CaseSchema, SweepSchema, clean_loc
 from .base import JobKind, register
 from .layout import check_sweep, warned
@@ -98,6 +98,7 @@ class Sweep(JobKind):
         self._lock = threading.Lock()
         self._case_locks: dict[tuple[str, int], threading.Lock] = {}  # cases being recomputed
         self._drivers: ThreadPoolExecutor | None = None
+        self._running: set = set()  # the drivers' futures, while unfinished (a shutdown waits for them)
 
     def submit(self, sweep: SweepSchema):
         service = self.service
@@ -107,8 +108,15 @@ class Sweep(JobKind):
         data = sweep.model_dump(mode="json")
         job = self.create({"sweep": data, "n_cases": len(cases)}, data, self.sweep_output_bytes(sweep, cases))
         job = warned(service, job, warnings)
-        self._driver().submit(self._run, job.id, sweep, cases)
+        future = self._driver().submit(self._run, job.id, sweep, cases)
+        with self._lock:
+            self._running.add(future)
+        future.add_done_callback(self._forget)
         return job
+
+    def _forget(self, future) -> None:
+        with self._lock:
+            self._running.discard(future)
 
     def check_layouts(self, sweep: SweepSchema, cases: list[dict]) -> list[str] | None:
         """The sensor layouts of a sweep's cases checked before it is queued (:func:`.layout.check_sweep`).
@@ -139,6 +147,18 @@ class Sweep(JobKind):
                 n = max(1, min(MAX_DRIVERS, self.service.runner.workers))
                 self._drivers = ThreadPoolExecutor(max_workers=n, thread_name_prefix="axleload-sweep")
             return self._drivers
+
+    def close(self) -> None:
+        """The driver threads end: the sweeps waiting for one are dropped (their jobs already failed by the
+        shutdown), the running ones stop as their chunks did (waited for at most :data:`STOP_WAIT_S`)."""
+        with self._lock:
+            drivers, self._drivers = self._drivers, None
+            running = list(self._running)
+        if drivers is not None:
+            drivers.shutdown(wait=False, cancel_futures=True)
+            _done, left = wait([f for f in running if not f.cancelled()], timeout=STOP_WAIT_S)
+            if left:
+                log.warning("shutdown: %d sweep driver(s) still running after %.0f s", len(left), STOP_WAIT_S)
 
     def rerun(self, job):
         return self.submit(SweepSchema.model_validate(job.params["sweep"]))

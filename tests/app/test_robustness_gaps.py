@@ -6,6 +6,8 @@ import json
 
 import pytest
 
+from .test_api_lifecycle import _records
+
 GOOD_CSV = b"time [s],S5.deflection [m]\n0,0\n0.001,1e-5\n0.002,2e-5\n0.003,1e-5\n"
 BIG = "7" * 5000
 
@@ -55,3 +57,125 @@ def test_other_framework_errors_are_unchanged(api):
         resp = client.post("/api/jobs", content=b"{", headers={"content-type": "application/json"})
         assert resp.status_code == 422  # the framework's own JSON decode error
         assert client.get("/api/jobs/nope").status_code == 404
+
+
+# -- shutdown on every executor ---------------------------------------------------------------------
+def _job_threads() -> list[str]:
+    import threading
+
+    return [t.name for t in threading.enumerate() if t.is_alive() and t.name.startswith(("axleload-job",
+                                                                                          "axleload-sweep"))]
+
+
+def test_an_inline_shutdown_stops_running_jobs_and_sweeps_and_fails_them_saying_so(api, small_case, long_case,
+                                                                                  wait_job, tmp_path):
+    from app.store import SHUTDOWN_MESSAGE
+
+    assert _job_threads() == []
+    with api(max_workers=1) as client:  # the inline executor: threads of the service's process
+        running = client.post("/api/jobs", json=long_case(small_case())).json()["id"]
+        wait_job(client, running, until=lambda j: j["status"] == "running", timeout=60)
+        queued = client.post("/api/jobs", json=small_case()).json()["id"]
+        sweep = client.post("/api/sweeps", json={"base": long_case(small_case()),
+                                                 "grid": {"vehicles.0.speed": [1.0, 1.1]}}).json()["id"]
+        assert _job_threads()
+    # The lifespan ended as on SIGTERM: no job's thread runs on (was: the running job until its next progress
+    # report, the sweep's driver thread for ever), and every unfinished job says it was shut down.
+    assert _job_threads() == []
+    records = _records(tmp_path)
+    for job_id in (running, queued, sweep):
+        assert records[job_id].status == "failed" and records[job_id].message == SHUTDOWN_MESSAGE, records[job_id]
+    assert not (tmp_path / "jobs" / running / "result.json").exists()
+    with api(requeue_interrupted=True, max_workers=1) as client:
+        new = client.get(f"/api/jobs/{queued}").json()["message"].rsplit(" ", 1)[1]
+        assert wait_job(client, new)["status"] == "successful"
+        for job_id in (running, sweep):
+            client.delete("/api/jobs/" + client.get(f"/api/jobs/{job_id}").json()["message"].rsplit(" ", 1)[1])
+
+
+def test_an_inline_runner_shut_down_refuses_work_and_stops_tasks_without_a_progress_callback():
+    import time
+
+    from app.runner import InlineRunner, JobCancelled
+
+    def spin(progress=None):
+        while True:
+            time.sleep(0.01)
+            progress(0.5)
+
+    runner = InlineRunner(max_workers=1)
+    task = runner.submit(spin)  # no on_progress: the runner still gives it one, so that a shutdown stops it
+    time.sleep(0.1)
+    t0 = time.monotonic()
+    runner.shutdown()
+    assert time.monotonic() - t0 < 1.0 and task.done()
+    with pytest.raises(JobCancelled):
+        task.result()
+    with pytest.raises(RuntimeError, match="shut down"):
+        runner.submit(spin)
+
+
+def test_a_dask_shutdown_stops_the_service_s_tasks_on_the_cluster(api, small_case, long_case, wait_job, tmp_path,
+                                                                  dask_cluster):
+    import time
+
+    from distributed import Client
+
+    from app.store import SHUTDOWN_MESSAGE
+
+    case = long_case(small_case())
+    case["vehicles"][0]["speed"] = 0.5  # several seconds on a worker
+    with api(dask_address=dask_cluster.scheduler_address, max_time_steps=300_000) as client:
+        job = client.post("/api/jobs", json=case).json()["id"]
+        wait_job(client, job, until=lambda j: j["progress"] > 0, timeout=120)
+    assert _records(tmp_path)[job].message == SHUTDOWN_MESSAGE
+    with Client(dask_cluster.scheduler_address, set_as_default=False) as watcher:
+        # The cluster outlives the service; its task stopped at its next report (was: its thread ran on to the
+        # end on the worker, the scheduler having forgotten it).
+        deadline = time.monotonic() + 3
+        while sum(watcher.run(_busy_threads).values()):
+            assert time.monotonic() < deadline, watcher.run(_busy_threads)
+            time.sleep(0.1)
+
+
+def _busy_threads(dask_worker) -> int:
+    """Tasks a Dask worker's threads are executing, those the scheduler released (cancelled) included."""
+    return sum(ts.state in ("executing", "cancelled", "long-running") for ts in dask_worker.state.tasks.values())
+
+
+# -- the per-client table is bounded ----------------------------------------------------------------
+def test_client_queues_stay_bounded_under_a_stream_of_new_addresses_and_keep_the_waiting_clients(tmp_path):
+    import tracemalloc
+
+    from app.errors import TooManyQueued
+    from app.quotas import ClientQueues
+    from app.settings import Settings
+    from app.store import JobStore
+
+    (tmp_path / "jobs").mkdir()
+    store = JobStore(Settings(data_dir=tmp_path).resolved_database_url)
+    try:
+        queues = ClientQueues(store, limit=3, max_clients=200)
+        heavy = [store.create("simulate", {"case": {}}).id for _ in range(3)]  # accepted: they wait
+        for job_id in heavy:
+            queues.check("10.0.0.1")
+            queues.add("10.0.0.1", job_id)
+        finished = store.create("simulate", {"case": {}})
+        store.finish(finished.id, "successful", "done")
+        tracemalloc.start()
+        for n in range(20_000):  # one finished job from each of 20 000 new addresses
+            address = f"2001:db8::{n:x}"
+            queues.check(address)
+            queues.add(address, finished.id)
+            if n == 999:
+                base = tracemalloc.get_traced_memory()[0]
+        grown = tracemalloc.get_traced_memory()[0] - base
+        tracemalloc.stop()
+        assert len(queues) <= 200  # (was: one entry per address ever seen, 20 001)
+        assert grown < 200_000, grown  # the table's memory does not grow with the addresses seen
+        with pytest.raises(TooManyQueued):  # the client whose jobs wait is still counted
+            queues.check("10.0.0.1")
+        store.finish(heavy[0], "dismissed", "dismissed by the user")
+        queues.check("10.0.0.1")
+    finally:
+        store.dispose()
