@@ -23,6 +23,7 @@ class Simulation(JobKind):
         service = self.service
         case = service.check_case(case)
         check_crossing(case)
+        check_rk4_steps(case, service.limits)
         data = case.model_dump(mode="json")
         warnings = check_submitted(service, case, data)
         attachments = service.attachments(data)
@@ -47,6 +48,22 @@ def check_crossing(case: CaseSchema, prefix: str = "") -> None:
         return  # a modes file: its length is known once read, and the run checks it
     try:
         crossing_duration_s([v.to_core() for v in case.vehicles], length)
+    except CaseError as exc:
+        raise InputError(prefix + exc.field, exc.message) from None
+
+
+def check_rk4_steps(case: CaseSchema, limits, prefix: str = "") -> None:
+    """RK4's sub-steps held to the service's limits before the job is queued, where the modes are a closed
+    form (a simply supported beam: no eigen-solve in the web process); other bridges are checked as their
+    run starts (:func:`bounded`), and the run's coupled check may add sub-steps to these."""
+    from core import CaseError
+
+    bridge = case.bridge
+    if case.solver.integrator != "rk4" or getattr(bridge, "kind", None) != "beam" or bridge.has_options:
+        return
+    core_case = bounded(case.to_core(), limits)
+    try:
+        core_case.settings.check_steps(core_case.bridge.build(), core_case.vehicles)
     except CaseError as exc:
         raise InputError(prefix + exc.field, exc.message) from None
 

@@ -96,6 +96,19 @@ class SolverSettings:
     max_time_steps: int | None = None
     max_work: int | None = None
 
+    def check_steps(self, bridge: ModalModel, vehicles: Sequence[Vehicle]) -> int:
+        """The sub-steps per step RK4 takes for the bridge's and the vehicles' own modes (1 for Newmark),
+        refused as :func:`simulate` refuses them (:class:`CaseError` at ``solver.time_step``) when they
+        exceed :data:`MAX_RK4_SUBSTEPS` or the limits: what is known before the run from the modes alone
+        (the run's coupled check may add sub-steps)."""
+        _check_inputs(bridge, vehicles, (), self)
+        models = [v.linear_model() for v in vehicles]
+        n_t = _output_steps(bridge, vehicles, models, self)
+        n_sub = _rk4_substeps(bridge, models, float(self.time_step_s)) if self.integrator == "rk4" else 1
+        _check_substeps(self, n_t, n_sub, max(bridge.n_modes, 1) * sum(len(v.wheel_y_m()) * m.n_axles
+                                                                        for v, m in zip(vehicles, models)))
+        return n_sub
+
 
 @dataclass(frozen=True)
 class InitialState:
@@ -227,6 +240,23 @@ def _coupled_substeps(dt, n_sub, omega2, c2, phi, vdphi, contacts: _Contacts, mi
     if found is None:
         return None
     return max(n_sub + 1, math.ceil(dt / (0.95 * found[1])))
+
+
+def _output_steps(bridge: ModalModel, vehicles, models, settings: SolverSettings) -> int:
+    """Samples of the result: from t = 0 until the last axle has left the deck, plus the free vibration."""
+    duration = crossing_duration_s(vehicles, bridge.length_m, models) + settings.free_vibration_s
+    return int(math.ceil(duration / float(settings.time_step_s) - 1e-9)) + 1
+
+
+def _check_substeps(settings: SolverSettings, n_t: int, n_sub: int, n_units: int) -> None:
+    """:func:`_check_steps`, after refusing more than :data:`MAX_RK4_SUBSTEPS` sub-steps per step."""
+    if n_sub > MAX_RK4_SUBSTEPS:
+        dt = float(settings.time_step_s)
+        raise CaseError("solver.time_step",
+                        f"RK4 would need {n_sub} sub-steps per step of {dt:g} s to stay stable here (at most "
+                        f"{MAX_RK4_SUBSTEPS}); use dt ≤ {dt / n_sub:.3g} s or solver.integrator = 'newmark' "
+                        "(unconditionally stable)")
+    _check_steps(settings, n_t, n_sub, n_units)
 
 
 def _check_steps(settings: SolverSettings, n_t: int, n_sub: int, n_units: int) -> None:
@@ -371,8 +401,7 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
         contacts = _contacts_of(tuple(vehicles))
     except TypeError:  # a vehicle class that is not hashable
         contacts = _flatten(vehicles, models)
-    duration = crossing_duration_s(vehicles, bridge.length_m, models) + settings.free_vibration_s
-    n_t = int(math.ceil(duration / dt_out - 1e-9)) + 1
+    n_t = _output_steps(bridge, vehicles, models, settings)
     time = np.arange(n_t) * dt_out
 
     # Contact kinematics at every sub-step: RK4 needs the half steps too (sub-step s ↔ t = s·dt/2),
@@ -385,12 +414,7 @@ def simulate(bridge: ModalModel, vehicles: Sequence[Vehicle], road: RoadProfile 
     c2 = 2.0 * bridge.damping_ratios * bridge.omegas
     minv = contacts.mass_inverse
     while True:
-        if n_sub > MAX_RK4_SUBSTEPS:
-            raise CaseError("solver.time_step",
-                            f"RK4 would need {n_sub} sub-steps per step of {dt_out:g} s to stay stable here (at most "
-                            f"{MAX_RK4_SUBSTEPS}); use dt ≤ {dt_out / n_sub:.3g} s or solver.integrator = 'newmark' "
-                            "(unconditionally stable)")
-        _check_steps(settings, n_t, n_sub, max(bridge.n_modes, 1) * contacts.stiffness.size)
+        _check_substeps(settings, n_t, n_sub, max(bridge.n_modes, 1) * contacts.stiffness.size)
         dt = dt_out / n_sub
         n_int = (n_t - 1) * n_sub + 1  # steps integrated, the output's every n_sub-th
         t_sub = np.arange(stride * (n_int - 1) + 1) * (dt / stride)

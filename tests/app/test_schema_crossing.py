@@ -63,3 +63,29 @@ def test_rk4_too_coarse_runs_in_sub_steps_and_keeps_its_time_axis(api, small_cas
         assert result["rk4_substeps"] == 12
         times = result["time"]
         assert times[1] - times[0] == pytest.approx(0.05) and len(times) == 45
+
+
+def _fast_beam_case(n_modes: int) -> dict:
+    # 10 m beam, EI 1e9 N·m², 1000 kg/m: ω_n = (nπ/L)²·√(EI/μ) ≈ 98.7·n² rad/s; 1 s crossing at 10 m/s
+    beam = {"kind": "beam", "length": 10.0, "flexural_rigidity": 1e9, "mass_per_length": 1000.0, "n_modes": n_modes}
+    return {"bridge": beam, "vehicles": [{"kind": "force", "load": 1e4, "speed": 10.0}],
+            "stations": [{"name": "mid", "x": 5.0}], "solver": {"time_step": 0.01}}
+
+
+def test_rk4_sub_steps_over_the_limit_are_a_422_for_a_closed_form_beam(api, wait_job):
+    # 30 modes: ω ≈ 88 800 rad/s, ω·dt = 888 at dt = 0.01 s: 318 sub-steps × 100 steps > 20 000
+    with api(max_time_steps=20_000) as client:
+        loc, msg = _loc(client.post("/api/jobs", json=_fast_beam_case(30)))
+        assert [str(p) for p in loc] == ["body", "solver", "time_step"]
+        assert "318 sub-steps per step" in msg and "newmark" in msg and "exceed the limit of 20,000" in msg
+        assert client.get("/api/jobs").json()["total"] == 0
+        # 3 modes: 4 sub-steps, 400 steps: accepted and run
+        job = client.post("/api/jobs", json=_fast_beam_case(3))
+        assert job.status_code == 201, job.text
+        done = wait_job(client, job.json()["id"])
+        assert done["status"] == "successful", done["error"]
+        result = client.get(f"/api/jobs/{done['id']}/result").json()
+        assert result["rk4_substeps"] == 4 and len(result["time"]) == 101
+        # Newmark takes none: the 30 modes run
+        newmark = dict(_fast_beam_case(30), solver={"time_step": 0.01, "integrator": "newmark"})
+        assert client.post("/api/jobs", json=newmark).status_code == 201
