@@ -34,6 +34,11 @@ instance what a calibration left: its residual) adds ``u² W Wᵀ``: ``(u·W)²`
 ``W ± 1.96 √C_aa``; group and gross weights sum the axles' covariance (``1ᵀ C 1``). The intervals
 speak of the static weight the records determine through this model; they are not a COST 323
 accuracy class.
+
+A vehicle whose arrival, speed, spacings and lateral position were estimated from the same records
+(``EventVehicle.kinematics_from_records``: no detectors) has those as unknowns beside its weights:
+the sandwich is that of the joint design ``[A, J]``, ``J`` the records' sensitivity to them, and
+its weights' block holds their error too (:mod:`core.wim.kinematic_error`).
 """
 from __future__ import annotations
 

@@ -49,8 +49,8 @@ def test_the_compensation_removes_the_warm_decks_bias(streams):
     n_trucks = sum(1 for v in truth.vehicles if v.kind == "truck")
     assert len(reference["vehicles"]) == len(plain["vehicles"]) == len(compensated["vehicles"]) == n_trucks > 3
     before, after = _gross(plain) / _gross(reference) - 1.0, _gross(compensated) / _gross(reference) - 1.0
-    # the warm deck's response is 1/0.985 of the calibrated one's: +1.52 %; measured +1.55 % before
-    # the compensation (each truck within 0.1 point), within 0.05 % after
+    # the warm deck's response is 1/0.985 of the calibrated one's: +1.52 %; measured +1.41 to +1.55 %
+    # before the compensation (4 trucks), -0.12 to +0.02 % after
     assert np.all(np.abs(before - (1.0 / (1.0 + K * WARMER) - 1.0)) < 0.002), before
     assert np.all(np.abs(after) < 0.002), after
     factor = 1.0 + K * WARMER
