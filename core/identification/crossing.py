@@ -44,7 +44,8 @@ class WholeCrossing(Strategy):
         # Unknowns in units of the mean static weight keep the weights dimensionless.
         ref = float(np.mean(np.abs(W))) or 1.0
         scaled = replace(problem, R=problem.R / ref)
-        F, alpha, posterior = _crossing(scaled, W / ref, settings.regularization)
+        F, alpha, posterior = _crossing(scaled, W / ref, settings.regularization,
+                                        getattr(settings, "load_prior", None))
         return CrossingSolution(forces_n=F * ref, static_weights_n=W,
                                 regularization=self.regularization(alpha, settings.regularization),
                                 posterior=replace(posterior, ref=ref))
@@ -343,13 +344,17 @@ def _downhill(score, n: int, start: int) -> int:
             return i
 
 
-def _crossing(problem: Problem, weights: np.ndarray, reg):
-    """Whole-crossing solution in units of the reference load; returns (F, α, its CrossingPosterior)."""
+def _crossing(problem: Problem, weights: np.ndarray, reg, load_prior: float | None = None):
+    """Whole-crossing solution in units of the reference load; returns (F, α, its CrossingPosterior).
+    ``load_prior``: the prior's standard deviation (units of the reference load); None: the weak prior
+    of :data:`PRIOR_SCALE`."""
     sigma = np.maximum(local_noise_std(problem.R), NOISE_FLOOR * np.std(problem.R, axis=0)[None, :])
     # Rows weighted by each channel's noise: the residual of the true loads is then ≈ unit white noise.
     weighted = replace(problem, H=problem.H / sigma[:, :, None], R=problem.R / sigma)
     sys_ = _crossing_system(weighted, weights)
-    beta = PRIOR_SCALE / _force_spread(problem, weights) ** 2  # Gaussian prior N(W, spread²) on every load
+    # Gaussian prior N(W, σ_p²) on every load: σ_p the given share, or ten times the measured spread
+    beta = (1.0 / float(load_prior) ** 2 if load_prior is not None
+            else PRIOR_SCALE / _force_spread(problem, weights) ** 2)
     m = sys_.A.indptr.size - 1  # data rows
     use_gcv = reg in ("auto", "gcv")
     normal = _Normal(sys_, _group_sharing(sys_.index, problem.group_pairs, weights))

@@ -24,6 +24,9 @@ NOISE_MODELS = ("std", "proportional")
 
 INFLUENCE = ("auto", "static", "modal")
 
+#: The whole-crossing method's ``load_prior`` (a share of the mean static axle weight): its bounds.
+LOAD_PRIOR_RANGE = (0.01, 10.0)
+
 
 @dataclass(frozen=True)
 class NoiseSpec:
@@ -80,6 +83,13 @@ class IdentificationSettings:
         The tyre contact patch the model assumes for each wheel: strain influence surfaces of a plate
         are averaged over it (a point load's strain is singular there, :mod:`core.vehicles.contact`). None:
         point loads.
+    load_prior : float or None
+        The whole-crossing method's prior on the time-varying loads (``"crossing"`` only): the standard
+        deviation of every axle's load about its static weight, as a share of the mean static axle weight
+        of the vehicles identified together (a vehicle-dynamics prior: a truck's body bounce and axle hop rarely move an axle's
+        load by more than a third of its static value). None (default): a weak prior, ten times the
+        loads' spread measured mid-span, which decides the loads only where the records say nothing
+        (docs/method.md).
     """
 
     response: str = "deflection"
@@ -94,6 +104,7 @@ class IdentificationSettings:
     trim_fraction: float = 0.1
     strain_formula: str = "exact"
     contact_patch: ContactPatch | None = DEFAULT_PATCH
+    load_prior: float | None = None
 
 
 @dataclass(frozen=True)

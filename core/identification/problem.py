@@ -27,7 +27,7 @@ from ..vehicles.kinematics import AxlePath, on_span
 from ..responses.rows import damping_response, inertia_response
 from ..responses.stations import Station
 from .layout import modal_fit
-from .inputs import INERTIA, NOISE_MODELS, RESPONSES, IdentificationSettings, Measurements, NoiseSpec, Problem
+from .inputs import INERTIA, LOAD_PRIOR_RANGE, NOISE_MODELS, RESPONSES, IdentificationSettings, Measurements, NoiseSpec, Problem
 from .registry import REGULARIZATION_RULES, describe_strategies, get_strategy
 
 
@@ -247,3 +247,8 @@ def check_settings(s: IdentificationSettings) -> None:
                             f"must be a number ≥ 0 or one of {REGULARIZATION_RULES}, got {reg!r}")
     elif not (math.isfinite(reg) and reg >= 0):
         raise CaseError("identification.regularization", f"must be ≥ 0, got {reg}")
+    prior = s.load_prior
+    if prior is not None and not (isinstance(prior, (int, float)) and math.isfinite(prior)
+                                  and LOAD_PRIOR_RANGE[0] <= prior <= LOAD_PRIOR_RANGE[1]):
+        raise CaseError("identification.load_prior", f"must be a share of the static weight within "
+                        f"{LOAD_PRIOR_RANGE[0]:g}..{LOAD_PRIOR_RANGE[1]:g}, or null, got {prior!r}")

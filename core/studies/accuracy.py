@@ -80,8 +80,9 @@ class StudySetting:
         Before the calibration, update the model's supports' rotational stiffness to the calibration runs
         (:func:`core.field.updating.update_support`: a calibration that corrects shape).
     model_uncertainty : float
-        Relative standard uncertainty of the model's scale added to the static weights' 95 % intervals
-        (:mod:`core.studies.intervals`).
+        Relative standard uncertainty of the model's scale beyond the calibration's: the intervals and
+        bands use it and the calibration's fit residual in quadrature
+        (:func:`~core.studies.intervals.band_uncertainty`, :mod:`core.studies.intervals`).
     """
 
     bridge: object
@@ -288,8 +289,8 @@ def study_rows(setting: StudySetting, prepared: StudyPreparation, n_trucks: int,
                                                      settings.trim_fraction) for a, ax in enumerate(res.axles)])
         static_moses = np.array([a.static_weight_n for a in moses.axles])
         static_stage = np.array([a.static_weight_n for a in best.axles])
-        intervals = static_intervals(model, setting.stations, meas, paths, s_i, best, static_stage, truck.groups,
-                                     setting.model_uncertainty)
+        u = band_uncertainty(prepared.calibration, setting.model_uncertainty)
+        intervals = static_intervals(model, setting.stations, meas, paths, s_i, best, static_stage, truck.groups, u)
         row = {"truck": truck.to_dict(), "best": _truck_errors(truck, res, best, static_stage, L),
                "best_dynamic_mean": _truck_errors(truck, res, best, static_best, L),
                "moses": _truck_errors(truck, res, moses, static_moses, L),
@@ -297,8 +298,7 @@ def study_rows(setting: StudySetting, prepared: StudyPreparation, n_trucks: int,
                "lateral": {"true_m": float(truck.lateral_position_m), "used_m": y_used,
                            "error_m": y_used - float(truck.lateral_position_m)},
                "intervals_n": intervals,
-               "coverage": truck_coverage(truck, intervals, band_samples(
-                   res, best, L, band_uncertainty(prepared.calibration, setting.model_uncertainty)))}
+               "coverage": truck_coverage(truck, intervals, band_samples(res, best, L, u))}
         if estimates is not None:
             row["speed_error_percent"] = 100.0 * (estimates[0].speed_m_s - veh.speed_at(estimates[0].t_ref_s)) \
                 / veh.speed_at(estimates[0].t_ref_s)
@@ -356,7 +356,7 @@ def summarise_study(setting: StudySetting, prepared: StudyPreparation, n_trucks:
         "dynamic_error_percent": _dynamic_summary(rows, "best"),
         "dynamic_skill": skill_summary(rows, "best"),
         "lateral_error_m": fs.lateral_summary(rows),
-        "coverage": coverage_summary(rows, setting.model_uncertainty),
+        "coverage": coverage_summary(rows, band_uncertainty(calib, setting.model_uncertainty)),
         "moses": {"cost323": _classify(rows, "moses", setting.test_conditions, setting.environment),
                   "dynamic_error_percent": _dynamic_summary(rows, "moses")},
         "calibration": None if calib is None else {**calib.to_dict(),
@@ -448,14 +448,24 @@ FIELD_MOMENT_REDUCTION = 0.20
 FIELD_SOFTENED_ZONE = (7.0, 9.0, 0.7)
 #: The field setting's gauge line across mid-span (strain gauges, used for the lateral estimate only):
 #: with S2 (y = 2) and S5 (y = 4) seven gauges at x = 6 m, y = 1..7 m.
+#: The field setting's vehicle-dynamics prior on the time-varying loads (a share of the mean static axle
+#: weight, IdentificationSettings.load_prior). Tuned on population seeds 7 and 8 (50 trucks each, shape
+#: calibration), never on the reported seed 1. Single axles' mean skill, seed 7, lane centre / gauge-line
+#: estimate: weak default prior -0.76 / 0.16; 0.1: 0.45 / 0.45; 0.2: 0.47 / 0.49; 0.3: 0.45 / 0.49;
+#: 0.4: 0.42 / 0.48; 0.6: 0.36 / 0.47; 1.0: 0.24 / 0.43 (seed 8, estimate: 0.08, 0.42, 0.45, 0.46, 0.45,
+#: 0.44). A tighter prior narrows the forces' bands below their spread: their samples' coverage, seed 7,
+#: lane centre, was 0.77 at 0.1, 0.87 at 0.2, 0.92 at 0.3, 0.94 at 0.4; 0.3 keeps it above 90 %.
+FIELD_LOAD_PRIOR = 0.3
 FIELD_GAUGES = {"G1": (6.0, 1.0), "G3": (6.0, 3.0), "G5": (6.0, 5.0), "G6": (6.0, 6.0), "G7": (6.0, 7.0)}
 
 
-def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_noise: AbsoluteNoise | None = None
-                  ) -> StudySetting:
+def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_noise: AbsoluteNoise | None = None,
+                  load_prior: float | None = FIELD_LOAD_PRIOR) -> StudySetting:
     """Realistic setting 2 ("field", docs/accuracy.md): a true slab whose supports are partly fixed and
     whose stiffness drops in a zone, identified through the nominal pinned slab (coarser, fewer modes),
-    lateral positions never the truth, absolute sensor noise with offsets and drift."""
+    lateral positions never the truth, absolute sensor noise with offsets and drift. ``load_prior``: the
+    whole-crossing method's vehicle-dynamics prior (:attr:`IdentificationSettings.load_prior`; None: the
+    weak default prior)."""
     from ..bridge.fe_beam import rotational_stiffness_for_moment_reduction
     from ..bridge.restraint import SoftenedZone
     from ..cases import presets
@@ -476,7 +486,8 @@ def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_
     stations = tuple(Station(n, x, y) for n, (x, y) in {**presets.STATIONS, **FIELD_GAUGES}.items())
     names = tuple(presets.STATIONS)
     settings = IdentificationSettings(stations=names, method="crossing", inertia="sensors",
-                                      accelerometers=names[:3], noise=NoiseSpec(level=0.0, seed=1))
+                                      accelerometers=names[:3], noise=NoiseSpec(level=0.0, seed=1),
+                                      load_prior=load_prior)
     calib = CalibrationSpec(vehicles=(calibration_truck(),)) if calibrated else None
     model = IdentificationModel(bridge=model_spec, calibration=calib, source="the nominal pinned slab")
     kin = KinematicsSpec(source="detectors", detectors=DetectorSpec(positions_m=DETECTORS_M, resolution_s=0.001))

@@ -4,8 +4,13 @@ Each truck's static axle weights (the best method's static stage) get the covari
 stream's weighing uses (:func:`core.wim.weigh.static_covariance`): the least-squares covariance of
 constant axle loads fitted to the records net of the inertia term, with the residual's correlation
 over time taken into account (the HAC sandwich of Newey & West, pre-whitened), so that the noise
-level and the misfit the records show set the width. An optional relative model uncertainty ``u``
-adds ``(u · W)²`` to each axle's variance. Groups and the gross weight sum the axles' covariance.
+level and the misfit the records show set the width (one covariance for the axles, one for sums of
+axles, :func:`core.wim.weigh.static_covariances`). The relative model uncertainty ``u`` (the study's:
+the calibration's fit residual and ``StudySetting.model_uncertainty`` in quadrature,
+:func:`band_uncertainty`) adds the weighing's common scale term ``u² W Wᵀ``
+(:func:`core.wim.weigh.model_scale_covariance`): ``(u·W)²`` to an axle's variance, ``(u·ΣW)²`` to a
+group's or the gross weight's, since a scale error moves every axle alike. Groups and the gross weight
+sum the axles' covariance.
 A 95 % interval is ``W ± 1.96 σ``. The time-varying forces' 95 % bands are the identification's own
 (:mod:`core.identification.uncertainty`), with the same ``u``; their coverage is the share of samples
 of the true forces inside them.
@@ -13,7 +18,7 @@ of the true forces inside them.
 The **coverage** is the share of trucks (gross weight), groups and axles whose true static load lies
 inside its interval; a well-calibrated interval covers about 95 %, within the binomial spread of the
 sample (``1.96 · √(0.95 · 0.05 / n)``). The intervals speak of what the records determine through the
-model: a bias of the model (what calibration left) is not in them unless ``u`` says so.
+model: a bias of the model (what calibration left) is in them only as far as ``u`` says.
 """
 from __future__ import annotations
 
@@ -23,20 +28,23 @@ from dataclasses import replace
 import numpy as np
 
 from ..identification import build_problem
-from ..wim.weigh import Z95, static_covariance
+from ..wim.weigh import Z95, model_scale_covariance, static_covariances
 
 
 def static_intervals(model, stations, meas, paths, settings, best, static_n: np.ndarray, groups,
                      model_uncertainty: float = 0.0) -> dict:
     """One truck's 95 % intervals (N): ``axle`` and ``group`` (lists of ``[low, high]``; the groups of more
-    than one axle), ``gross``, and the axles' standard deviations ``axle_std_n``."""
+    than one axle), ``gross``, and the axles' standard deviations ``axle_std_n``. The covariance is the
+    stream weighing's (:func:`core.wim.weigh.static_covariances`: one for axles, one for sums of axles)
+    plus its common scale term :func:`core.wim.weigh.model_scale_covariance` (``u² W Wᵀ``)."""
     by_name = {s.name: s for s in stations}
     used = [by_name[n] for n in settings.stations]
     problem = build_problem(model, used, meas, paths, replace(settings, influence=best.influence or "auto"),
                             all_stations=stations)
-    _, C = static_covariance(problem)
+    _, C, C_sums = static_covariances(problem)
     w = np.asarray(static_n, dtype=float)
-    C = C + np.diag((model_uncertainty * w) ** 2)
+    scale = model_scale_covariance(w, model_uncertainty)
+    C, C_sums = C + scale, C_sums + scale
 
     def interval(value, var):
         half = Z95 * math.sqrt(max(float(var), 0.0))
@@ -44,9 +52,10 @@ def static_intervals(model, stations, meas, paths, settings, best, static_n: np.
 
     grouped = [list(g) for g in groups if len(g) > 1]
     return {"axle": [interval(w[a], C[a, a]) for a in range(w.size)],
-            "group": [interval(w[g].sum(), C[np.ix_(g, g)].sum()) for g in grouped],
-            "gross": interval(w.sum(), C.sum()),
-            "axle_std_n": np.sqrt(np.clip(np.diag(C), 0.0, None)).tolist()}
+            "group": [interval(w[g].sum(), C_sums[np.ix_(g, g)].sum()) for g in grouped],
+            "gross": interval(w.sum(), (C if w.size == 1 else C_sums).sum()),
+            "axle_std_n": np.sqrt(np.clip(np.diag(C), 0.0, None)).tolist(),
+            "model_uncertainty": float(model_uncertainty)}
 
 
 def band_samples(res, ident, length_m: float, model_uncertainty: float = 0.0) -> dict | None:

@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from core.identification import IdentificationSettings
 from core.studies.intervals import coverage_summary, truck_coverage
 from core.wim.weigh import Z95, static_covariance
 
@@ -58,3 +59,27 @@ def test_coverage_pools_the_samples_of_the_trucks_bands():
     assert summary["group_samples"] == 0.9 and summary["n"]["group_samples"] == 50
     assert summary["samples_by_truck"] == {"min": 0.9, "median": (0.9 + 290 / 300) / 2, "max": 290 / 300, "n": 2}
     assert summary["samples_model_uncertainty"] == 0.02
+
+
+def test_study_intervals_add_the_stream_weighings_common_scale_term(monkeypatch):
+    """The model uncertainty u adds u² W Wᵀ (core.wim.weigh.model_scale_covariance): (u·W)² to an
+    axle's variance and (u·ΣW)² to the gross weight's, not Σ (u·W)²."""
+    from core.studies import intervals
+
+    rng = np.random.default_rng(5)
+    problem = _problem(rng, np.array([60e3, 90e3]), sigma=2e4)
+    monkeypatch.setattr(intervals, "build_problem", lambda *a, **k: problem)
+    settings = IdentificationSettings()
+    best = SimpleNamespace(influence="static")
+    w = np.array([61e3, 88e3])
+
+    def halves(u):
+        iv = intervals.static_intervals(None, [], None, None, settings, best, w, ((0, 1),), u)
+        return (np.array([(b - a) / 2 for a, b in iv["axle"]]), (iv["group"][0][1] - iv["group"][0][0]) / 2,
+                (iv["gross"][1] - iv["gross"][0]) / 2)
+
+    a0, g0, s0 = halves(0.0)
+    a1, g1, s1 = halves(0.02)
+    np.testing.assert_allclose((a1 / Z95) ** 2 - (a0 / Z95) ** 2, (0.02 * w) ** 2, rtol=1e-9)
+    np.testing.assert_allclose((s1 / Z95) ** 2 - (s0 / Z95) ** 2, (0.02 * w.sum()) ** 2, rtol=1e-9)
+    np.testing.assert_allclose((g1 / Z95) ** 2 - (g0 / Z95) ** 2, (0.02 * w.sum()) ** 2, rtol=1e-9)
