@@ -187,6 +187,43 @@ def case_output_bytes(case, limits: Limits) -> int:
     return OUTPUT_BASE_BYTES + OUTPUT_BYTES_PER_VALUE * values
 
 
+#: Bytes per value of a record file (a CSV cell with its separator: measured 21.5 on the wim preset; HDF5 8), per
+#: vehicle of a stream (its forces and truth: measured 6.4 kB at 500 Hz), per truck of a study's rows (3.1 kB),
+#: per preset of Table 2 (0.31 MB, with 1 or 3 seeds alike), per second of a weighed record's timeline (3.5 kB at 500 Hz and 12
+#: channels): each about twice what was measured, so that the estimate stays above what the job writes.
+RECORD_BYTES_PER_VALUE = {"csv": 24, "h5": 9}
+STREAM_VEHICLE_BYTES, STUDY_TRUCK_BYTES, TABLE2_ROW_BYTES, TIMELINE_BYTES_PER_SAMPLE = 16_000, 8_000, 640_000, 16
+
+
+def _flows(flow, n_lanes: int) -> float:
+    """Vehicles per hour of a traffic's flow (one per lane, or one for every lane)."""
+    return float(sum(flow)) if isinstance(flow, list) else float(flow) * n_lanes
+
+
+def stream_vehicles(case: dict, duration_s: float) -> float:
+    """How many vehicles a simulated stream of ``duration_s`` over ``case`` (a WIM case as JSON) has, about."""
+    traffic, lanes = case.get("traffic") or {}, len(case.get("lanes") or [None])
+    per_h = _flows(traffic.get("trucks_per_h", [210.0, 90.0]), lanes) + _flows(traffic.get("cars_per_h", [300.0, 500.0]),
+                                                                                 lanes)
+    return duration_s / 3600.0 * per_h
+
+
+def stream_output_bytes(case: dict, duration_s: float, fmt: str) -> int:
+    """A stream job's files: its record (samples × (stations + time) values), each vehicle's forces and truth."""
+    rate = float(case.get("sample_rate", 500.0))
+    values = math.floor(duration_s * rate + 1e-9) * (len(case.get("stations") or ()) + 1)
+    return OUTPUT_BASE_BYTES + RECORD_BYTES_PER_VALUE.get(fmt, 24) * values \
+        + int(STREAM_VEHICLE_BYTES * max(1.0, rate / 500.0) * stream_vehicles(case, duration_s))
+
+
+def record_output_bytes(duration_s: float | None, sample_rate_hz: float, n_channels: int) -> int | None:
+    """A weighing's files (vehicle table, report, forces, the timeline's envelope) from its record's length."""
+    if duration_s is None or not math.isfinite(duration_s):
+        return None
+    samples = duration_s * sample_rate_hz * max(1.0, n_channels / 12.0)
+    return OUTPUT_BASE_BYTES + int(TIMELINE_BYTES_PER_SAMPLE * samples + 2_000 * duration_s)
+
+
 def _count(n: float) -> str:
     return f"{n:.3g}" if n > 1e12 else f"{int(n):,}"
 

@@ -58,8 +58,11 @@ def tree_bytes(root: Path) -> int:
     return total
 
 
-def _size(n: float) -> str:
+def size_text(n: float) -> str:
     return f"{n / 1e6:,.1f} MB" if abs(n) < 1e10 else f"{n / 1e9:,.2f} GB"
+
+
+_size = size_text
 
 
 class DiskBudget:
@@ -138,6 +141,18 @@ class DiskBudget:
         """Hold ``estimate`` bytes for a stored job until it has finished."""
         with self._lock:
             self._held[job_id] = int(estimate)
+
+    def allowance(self, job_id: str) -> int | None:
+        """What a job's directory may hold, with a budget set: the estimate held for it (None without one)."""
+        with self._lock:
+            return None if self.max_bytes is None else self._held.get(job_id)
+
+    def discard_outputs(self, job_id: str, keep: tuple[str, ...] = ()) -> None:
+        """Remove what a job that outgrew its allowance wrote (its directory's files but ``keep``)."""
+        directory = self.service.job_dir(job_id)
+        for path in directory.iterdir() if directory.is_dir() else ():
+            if path.name not in keep:
+                shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
 
     def release(self, job_id: str) -> None:
         """A job has ended (or is deleted): its estimate is no longer held (its files are counted instead)."""

@@ -70,6 +70,12 @@ class DataBudgetFull(RuntimeError):
     or its free space, even after the oldest finished jobs were deleted: a 507 saying so, with the figures."""
 
 
+class OutputOverBudget(ValueError):
+    """A job's files would outgrow what the disk budget holds for it (its estimate, ``AXLELOAD_MAX_DATA_BYTES``)
+    or the file system's free space: checked before each result write, so the job fails saying so and
+    nothing of those files is written."""
+
+
 class TooManyQueued(QueueFull):
     """One client has ``AXLELOAD_MAX_QUEUED_PER_CLIENT`` jobs waiting to run: a 429 with ``Retry-After``."""
 

@@ -24,10 +24,10 @@ from collections import OrderedDict
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-from . import budget, jobs
+from . import budget, jobs, tasks
 from .budget import Limits
 from .disk import DiskBudget, evict_lru
-from .errors import FilesMissing, InputError, QueueFull, Redactor, ServiceUnavailable, error_text
+from .errors import FilesMissing, InputError, OutputOverBudget, QueueFull, Redactor, ServiceUnavailable, error_text
 from .quotas import CLIENT, ClientQueues
 from .runner import JobCancelled, Runner, WorkerDied, make_runner
 from .schemas import CaseSchema
@@ -334,6 +334,8 @@ class JobService:
     def launch(self, job: JobRecord, fn, *args) -> None:
         """Run ``fn(*args)`` on the runner as the work of ``job``: its progress and its end are recorded
         (what it returned stored by the job's kind)."""
+        if self.runner.shares_disk:  # its writes are held to its share of the disk budget
+            fn, args = tasks.within_allowance, (self.disk.allowance(job.id), str(self.job_dir(job.id)), fn, *args)
         future = self.runner.submit(fn, *args, on_progress=self._progress(job.id))
         self.track(job.id, future)
         future.add_done_callback(lambda f, job_id=job.id, kind=job.kind: self._on_done(job_id, kind, f))
@@ -359,13 +361,19 @@ class JobService:
 
     def _on_done(self, job_id: str, kind: str, future) -> None:
         self.untrack(job_id)
+        allowance = self.disk.allowance(job_id)
         self.disk.release(job_id)
         value, exc = self.outcome(future)
         if exc is None:
+            token = tasks.ALLOWANCE.set((allowance, str(self.job_dir(job_id))))  # (files stored here: Dask's)
             try:
                 summary = self.kinds[kind].store_result(job_id, value)
-            except OSError as err:
+            except (OSError, OutputOverBudget) as err:
                 exc = err
+            finally:
+                tasks.ALLOWANCE.reset(token)
+        if isinstance(exc, OutputOverBudget):
+            self.disk.discard_outputs(job_id, keep=(jobs.base.MEASUREMENTS_FILE,))
         if exc is None:
             if not self.store.finish(job_id, "successful", "done", summary=summary):
                 # Dismissed (or deleted) while the worker was writing: its files are not wanted.

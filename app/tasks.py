@@ -16,12 +16,18 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import tempfile
 import time
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 
+from .errors import OutputOverBudget
 from .runner import JobCancelled  # noqa: F401 - re-exported: the service's name for a dismissed job
+
+#: What the task of this thread may write: (bytes its job's directory may hold, or None; that directory).
+ALLOWANCE: ContextVar[tuple[int | None, str] | None] = ContextVar("axleload_allowance", default=None)
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")  # tiny matrices in time loops: a threaded BLAS only slows them
@@ -88,10 +94,43 @@ def result_files(result: dict, stem: str = "result") -> dict[str, bytes]:
     return {f"{stem}.npz": buf.getvalue(), f"{stem}.json": json.dumps(result, allow_nan=False).encode()}
 
 
+def within_allowance(allowance: int | None, job_dir: str, fn, *args, progress=None, **kwargs):
+    """Run a job's work ``fn(*args)`` with its writes held to ``allowance`` bytes under ``job_dir`` (its share of
+    the disk budget: :func:`check_room`, before every result write)."""
+    token = ALLOWANCE.set((allowance, job_dir))
+    try:
+        return fn(*args, **kwargs) if progress is None else fn(*args, progress=progress, **kwargs)
+    finally:
+        ALLOWANCE.reset(token)
+
+
+def check_room(directory: Path, n_bytes: int) -> None:
+    """Refuse (:class:`OutputOverBudget`) to write ``n_bytes`` more when the job's directory would then hold more
+    than its allowance (:data:`ALLOWANCE`), or the file system would keep less than its margin free."""
+    from .disk import FREE_MARGIN_BYTES, size_text, tree_bytes
+
+    allowance, job_dir = ALLOWANCE.get() or (None, None)
+    if allowance is not None:
+        held = tree_bytes(Path(job_dir))
+        if held + n_bytes > allowance:
+            raise OutputOverBudget(
+                f"the job's output outgrew its estimate: {size_text(held + n_bytes)} against the "
+                f"{size_text(allowance)} the disk budget (AXLELOAD_MAX_DATA_BYTES) held for it; nothing of its "
+                "result was written")
+    free = shutil.disk_usage(directory).free
+    if n_bytes > free - FREE_MARGIN_BYTES:
+        raise OutputOverBudget(f"the job's result ({size_text(n_bytes)}) does not fit in the {size_text(free)} free in "
+                               "the service's data directory; delete finished jobs (DELETE /api/jobs/{id}) to free "
+                               "space, then run it again")
+
+
 def store_files(files: dict[str, bytes], directory: Path) -> None:
-    """Write result files atomically (the JSON last: its presence means the result is complete)."""
+    """Write result files atomically (the JSON last: its presence means the result is complete), once
+    :func:`check_room` has found room for all of them."""
     from core import atomic_write
 
+    Path(directory).mkdir(parents=True, exist_ok=True)
+    check_room(Path(directory), sum(len(data) for data in files.values()))
     for name in sorted(files, key=lambda n: n.endswith(".json")):
         atomic_write(Path(directory) / name, lambda fh, data=files[name]: fh.write(data))
 

@@ -78,7 +78,8 @@ class JobKind(abc.ABC):
     def output_bytes(self, params: dict) -> int:
         """An upper estimate of the bytes the job of ``params`` writes, held against the data directory's
         disk budget (:mod:`app.disk`) until it ends: from its case when it has one
-        (:func:`app.budget.case_output_bytes`), else :data:`DEFAULT_OUTPUT_BYTES`."""
+        (:func:`app.budget.case_output_bytes`), from its presets for Table 2 (whose module is
+        another's to change), else :data:`DEFAULT_OUTPUT_BYTES`; the other kinds give their own."""
         if isinstance(params.get("case"), dict):
             from ..schemas import CaseSchema
 
@@ -87,6 +88,11 @@ class JobKind(abc.ABC):
             except ValueError:
                 return DEFAULT_OUTPUT_BYTES
             return budget.case_output_bytes(case, self.service.limits)
+        if self.name == "table2" and isinstance(params.get("seeds"), list):
+            from core import presets
+
+            rows = len(params.get("presets") or ()) or len(list(presets.names()))
+            return budget.OUTPUT_BASE_BYTES + budget.TABLE2_ROW_BYTES * rows  # (one example run a row, any seeds)
         return DEFAULT_OUTPUT_BYTES
 
     def close(self) -> None:

@@ -46,6 +46,11 @@ class Stream(JobKind):
     def rerun(self, job):
         return self.submit(StreamRequestSchema.model_validate(job.params["stream"]))
 
+    def output_bytes(self, params: dict) -> int:
+        """Its record (samples × channels), each vehicle's forces and truth (:func:`app.budget.stream_output_bytes`)."""
+        data = params["stream"]
+        return budget.stream_output_bytes(data["case"], float(data["duration"]), data["format"])
+
     def submitted(self, params: dict) -> dict:
         return params["stream"]
 

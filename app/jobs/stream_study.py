@@ -44,6 +44,12 @@ class StreamStudy(JobKind):
     def rerun(self, job):
         return self.submit(StreamStudyRequestSchema.model_validate(job.params["stream_study"]))
 
+    def output_bytes(self, params: dict) -> int:
+        """Its report, a few rows per vehicle of the stream (the record itself is not kept)."""
+        data = params["stream_study"]
+        return budget.OUTPUT_BASE_BYTES + int(budget.STUDY_TRUCK_BYTES / 2 * budget.stream_vehicles(
+            data["case"], float(data["duration"])))
+
     def submitted(self, params: dict) -> dict:
         return params["stream_study"]
 

@@ -20,7 +20,7 @@ from contextlib import contextmanager
 
 from core import write_json_atomic
 
-from .. import tasks
+from .. import budget, tasks
 from ..errors import InputError, error_text
 from ..runner import JobCancelled
 from ..schemas import StudyRequestSchema
@@ -58,6 +58,10 @@ class Study(JobKind):
 
     def submitted(self, params: dict) -> dict:
         return params["study"]
+
+    def output_bytes(self, params: dict) -> int:
+        """Its rows, one per truck, and their tables."""
+        return budget.OUTPUT_BASE_BYTES + budget.STUDY_TRUCK_BYTES * int(params["study"]["trucks"])
 
     def interrupted(self, job_id: str) -> None:
         # Its partial result keeps the trucks it finished, saying why the others are missing.

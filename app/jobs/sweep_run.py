@@ -215,11 +215,15 @@ class SweepRun:
     def submit(self, chunk: range, report: bool):
         files = {self.cases[i]["case"]["bridge"].get("file") for i in chunk}
         on_progress = (lambda fraction, chunk=chunk: self.progress.report(chunk, fraction)) if report else None
-        future = self.service.runner.submit(
-            run_sweep_cases_task, [(i, self.cases[i]["case"]) for i in chunk],
-            self.service.out_dir(self.job_id, "cases"), self.service.cache_dir,
+        service = self.service
+        # Its cases' stored results are held to the sweep's share of the disk budget (tasks.check_room).
+        held = (tasks.within_allowance, service.disk.allowance(self.job_id), str(service.job_dir(self.job_id))) \
+            if service.runner.shares_disk else ()
+        future = service.runner.submit(
+            *held, run_sweep_cases_task, [(i, self.cases[i]["case"]) for i in chunk],
+            service.out_dir(self.job_id, "cases"), service.cache_dir,
             {f: self.attachments[f] for f in files if f in self.attachments} or None,
-            self.service.limits.as_dict(), self.keep, on_progress=on_progress)
+            service.limits.as_dict(), self.keep, on_progress=on_progress)
         self.futures.append(future)
         self.outstanding += 1
         future.add_done_callback(lambda f, chunk=chunk: self._done.put((chunk, f)))

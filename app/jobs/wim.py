@@ -29,7 +29,7 @@ from ..runner import JobCancelled
 from ..schemas.streams import WimOptionsSchema, WimRequestSchema
 from ..schemas.wim import WimCaseSchema
 from ..tasks import Throttle, bridge_model, hand_over, materialised, started, views_dir
-from .base import JobKind, register
+from .base import DEFAULT_OUTPUT_BYTES, JobKind, register
 from .chunks import ChunkFailed, JobChunks
 from .wim_chunks import args_of_ranges, check_ranges, wim_windows_task, window_chunks
 
@@ -60,7 +60,7 @@ class Weighing(JobKind):
         if upload is None:
             path = service.kind("stream").record_path(request.stream)
             expected = check_record(path, installation, "stream")
-            job = self.create({"wim": data}, data)
+            job = self.create({"wim": data}, data, self.record_bytes(case, expected))
         else:
             suffix = ".h5" if upload[:8] == _HDF5_MAGIC else ".csv"
             service.settings.jobs_dir.mkdir(parents=True, exist_ok=True)
@@ -69,7 +69,7 @@ class Weighing(JobKind):
                 with os.fdopen(fd, "wb") as fh:
                     fh.write(upload)
                 expected = check_record(tmp, installation, "measurements", len(upload))
-                job = self.create({"wim": data}, data)
+                job = self.create({"wim": data}, data, self.record_bytes(case, expected, len(upload)))
                 path = service.job_dir(job.id) / f"record{suffix}"
                 path.parent.mkdir(parents=True, exist_ok=True)
                 os.replace(tmp, path)
@@ -85,6 +85,12 @@ class Weighing(JobKind):
             self.launch(job, run_wim_task, data, record, expected, service.out_dir(job.id), service.cache_dir,
                         attachments)
         return job
+
+    @staticmethod
+    def record_bytes(case, duration_s: float | None, upload: int = 0) -> int:
+        """Its files from the record's length (:func:`app.budget.record_output_bytes`), and the uploaded record."""
+        estimate = budget.record_output_bytes(duration_s, case.sample_rate, len(case.stations))
+        return upload + (estimate if estimate is not None else DEFAULT_OUTPUT_BYTES)
 
     def _run_windows(self, job_id: str, data: dict, record, chunks: list[range], attachments) -> None:
         """The weighing in ranges of windows on the workers (:mod:`app.jobs.wim_chunks`), then the timeline

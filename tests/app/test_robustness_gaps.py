@@ -179,3 +179,65 @@ def test_client_queues_stay_bounded_under_a_stream_of_new_addresses_and_keep_the
         queues.check("10.0.0.1")
     finally:
         store.dispose()
+
+
+# -- the budget during writes -----------------------------------------------------------------------
+@pytest.mark.parametrize("executor", ["inline", "process"])
+def test_a_job_outgrowing_its_estimate_fails_saying_so_and_leaves_no_file(api, small_case, wait_job, tmp_path,
+                                                                          monkeypatch, executor):
+    from app import budget
+
+    with api(executor=executor, max_workers=1, max_data_bytes=200_000_000) as client:
+        fits = client.post("/api/jobs", json=small_case()).json()["id"]
+        assert wait_job(client, fits, timeout=120)["status"] == "successful"  # its estimate holds what it writes
+        written = sum(p.stat().st_size for p in (tmp_path / "jobs" / fits).iterdir())
+        # An estimate a third of what the job writes (an estimate that is wrong, as a new kind's could be).
+        monkeypatch.setattr(budget, "case_output_bytes", lambda case, limits: written // 3)
+        job = client.post("/api/jobs", json=small_case()).json()["id"]
+        done = wait_job(client, job, timeout=120)
+        assert done["status"] == "failed", done
+        assert "outgrew its estimate" in done["error"] and "AXLELOAD_MAX_DATA_BYTES" in done["error"], done["error"]
+        assert "unexpected" not in done["error"]
+        left = sorted(p.name for p in (tmp_path / "jobs" / job).iterdir()) if (tmp_path / "jobs" / job).exists() else []
+        assert left == [], left  # no result, no record views, no temporary file
+        assert client.get(f"/api/jobs/{job}/result").status_code in (404, 409)
+
+
+# -- each kind's estimate follows its size ----------------------------------------------------------
+def _written(tmp_path, job_id: str) -> int:
+    return sum(p.stat().st_size for p in (tmp_path / "jobs" / job_id).rglob("*") if p.is_file())
+
+
+def test_each_kind_s_output_estimate_follows_its_size(api, wait_job, tmp_path):
+    from core import presets
+
+    wim = presets.preset("wim")
+    budget = 5_000_000  # (every kind without a case was taken to write 16 MB: all refused here)
+    with api(max_workers=1, max_data_bytes=budget) as client:
+        service = client.app.state.service
+        held = lambda job_id: service.disk._held[job_id]
+        big = client.post("/api/streams", json={"case": wim, "duration": 60.0, "seed": 1})
+        assert big.status_code == 507 and "AXLELOAD_MAX_DATA_BYTES" in big.json()["detail"], big.text
+        table2 = client.post("/api/reproductions/table2", json={"seeds": [1]})  # 4.7 MB measured: over, with the rest
+        assert table2.status_code == 507 and "AXLELOAD_MAX_DATA_BYTES" in table2.json()["detail"], table2.text
+        stream = client.post("/api/streams", json={"case": wim, "duration": 5.0, "seed": 1})
+        assert stream.status_code == 201, stream.text
+        stream_id = stream.json()["id"]
+        estimate = held(stream_id)
+        assert wait_job(client, stream_id, timeout=300)["status"] == "successful"
+        print(f"stream 5 s: estimated {estimate:,} bytes, wrote {_written(tmp_path, stream_id):,}")
+        assert _written(tmp_path, stream_id) <= estimate < 4 * _written(tmp_path, stream_id), estimate
+        weighing = client.post("/api/wim", json={"case": wim, "stream": stream_id})
+        assert weighing.status_code == 201, weighing.text
+        estimate = held(weighing.json()["id"])
+        assert wait_job(client, weighing.json()["id"], timeout=300)["status"] == "successful"
+        print(f"wim of it: estimated {estimate:,} bytes, wrote {_written(tmp_path, weighing.json()['id']):,}")
+        assert _written(tmp_path, weighing.json()["id"]) <= estimate < 2_000_000, estimate
+        # A study of 4 trucks (20 kB written, measured) and a 10 s stream study: admitted, estimated by their size.
+        study = client.post("/api/studies", json={"trucks": 4})
+        stream_study = client.post("/api/streams/study", json={"duration": 10.0})
+        assert study.status_code == 201 and stream_study.status_code == 201, (study.text, stream_study.text)
+        assert held(study.json()["id"]) < held(client.post("/api/studies", json={"trucks": 40}).json()["id"]) < 1e6
+        assert held(stream_study.json()["id"]) < 1e6
+        for job in client.get("/api/jobs", params={"status": "accepted"}).json()["items"]:
+            client.delete(f"/api/jobs/{job['id']}")
