@@ -25,7 +25,7 @@ def _chart(dashboard, testid: str) -> dict | None:
         testid)
 
 
-def test_group_totals_toggle_draws_the_tandems_total_and_band(dashboard, client):
+def test_group_totals_toggle_draws_the_tandems_total_and_band(dashboard, client, screenshots_dir):
     el = dashboard.el
     dashboard.load_preset("baseline")
 
@@ -66,6 +66,7 @@ def test_group_totals_toggle_draws_the_tandems_total_and_band(dashboard, client)
     assert chart["sy"][0] * 1000 == axles[1]["static_load"] + axles[2]["static_load"]
     caption = el("group-chart-0").locator("xpath=ancestor::figure").locator("figcaption").inner_text()
     assert "tandem, axles 2 + 3" in caption and f"dynamic skill {group['dynamic_skill']:.2f}" in caption
+    el("group-section").screenshot(path=str(screenshots_dir / "group-totals.png"))
     # The time axis redraws the group's chart too; the toggle hides it again.
     el("force-axis-time").check()
     dashboard.page.wait_for_function(
@@ -85,7 +86,7 @@ def test_a_single_axle_vehicle_result_has_no_group_section(dashboard, client):
     assert dashboard.el("results-job").is_visible() and dashboard.page.get_by_test_id("group-section").count() == 0
 
 
-def test_table2_in_the_field_setting_from_the_paper_panel(dashboard, client):
+def test_table2_in_the_field_setting_from_the_paper_panel(dashboard, client, screenshots_dir):
     el = dashboard.el
     page = dashboard.page
     choices = el("table2-setting").locator("option").evaluate_all("os => os.map(o => o.value)")
@@ -109,6 +110,7 @@ def test_table2_in_the_field_setting_from_the_paper_panel(dashboard, client):
         assert shown.get_by_test_id(f"field-{key}").inner_text() == f"{row[f'{key}_percent']:.2f}"
     assert el("table2-setting-label").get_attribute("data-setting") == "field"
     assert "seeds 6" in el("table2-setting-label").inner_text()
+    el("paper-panel").screenshot(path=str(screenshots_dir / "table2-field.png"))
     name, lines = download(page, el("table2-csv"))
     assert name == f"axleload-table2-field-{job[:8]}.csv" and len(lines) == 1
     assert float(lines[0]["shape_crossing_percent"]) == row["shape_crossing_percent"]
