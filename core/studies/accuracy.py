@@ -33,6 +33,7 @@ from ..field.model import (CalibrationSpec, IdentificationModel, KinematicsSpec,
 from ..field.updating import update_support
 from ..identification import IdentificationSettings, identify, measurements_from_simulation
 from ..identification.layout import check_stations_for_axles
+from ..identification.problem import check_settings
 from ..simulation.metrics import error_percent
 from ..simulation.solver import SolverSettings, simulate
 from ..vehicles.roughness import RoughnessSpec
@@ -488,6 +489,7 @@ def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_
     settings = IdentificationSettings(stations=names, method="crossing", inertia="sensors",
                                       accelerometers=names[:3], noise=NoiseSpec(level=0.0, seed=1),
                                       load_prior=load_prior)
+    check_settings(settings)  # a load_prior out of range: a CaseError naming identification.load_prior
     calib = CalibrationSpec(vehicles=(calibration_truck(),)) if calibrated else None
     model = IdentificationModel(bridge=model_spec, calibration=calib, source="the nominal pinned slab")
     kin = KinematicsSpec(source="detectors", detectors=DetectorSpec(positions_m=DETECTORS_M, resolution_s=0.001))
@@ -497,7 +499,9 @@ def field_setting(lateral: str = "lane_centre", calibrated: bool = True, sensor_
                    f"m, the beam formula's {100 * FIELD_MOMENT_REDUCTION:g} % off the mid-span moment), D × {zone[2]:g} "
                    f"for {zone[0]:g} ≤ x ≤ {zone[1]:g} m; model: the nominal pinned slab, damping 2 %, mesh 24×16, "
                    f"10 modes; axle detectors at x = -7, -3.5, 1 m with 1 ms resolution; three accelerometers "
-                   f"(S1, S2, S4); {noise.describe()}; lateral position: {lateral.replace('_', ' ')}")
+                   f"(S1, S2, S4); {noise.describe()}; lateral position: {lateral.replace('_', ' ')}; "
+                   + ("whole-crossing loads with the weak prior" if load_prior is None else
+                      f"whole-crossing loads with a vehicle-dynamics prior of {load_prior:g} × the mean static axle weight"))
     return StudySetting(bridge=truth, stations=stations, settings=settings, model=model, kinematics=kin,
                         roughness_m3=roughness_coefficient("average"), description=description, lateral=lateral,
                         sensor_noise=noise)

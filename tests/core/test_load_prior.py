@@ -62,3 +62,7 @@ def test_the_field_setting_uses_the_tuned_prior_and_the_default_does_not():
     assert field_setting().settings.load_prior == FIELD_LOAD_PRIOR
     assert field_setting(load_prior=None).settings.load_prior is None
     check_settings(field_setting().settings)
+    with pytest.raises(CaseError) as exc:
+        field_setting(load_prior=-1.0)
+    assert exc.value.field == "identification.load_prior"
+    assert "vehicle-dynamics prior of 0.3" in field_setting().description
