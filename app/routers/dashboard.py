@@ -8,7 +8,7 @@ from fastapi import APIRouter, Body, HTTPException, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
-from ..api_models import CASE_RESULT, CREATED, ERRORS, NOT_FOUND, Job
+from ..api_models import CASE_RESULT, CREATED, ERRORS, NOT_FOUND, Job, Problem
 from ..dashboard import resolve_case, views_file
 from ..deps import ServiceDep
 from ..errors import InputError, ServiceUnavailable
@@ -63,10 +63,14 @@ def _views(path):
     return FileResponse(path, media_type="application/json")
 
 
-@router.get("/jobs/{job_id}/views", summary="Record views of a job: decomposition, noisy records, reconstruction, road")
+@router.get("/jobs/{job_id}/views", summary="Record views of a job: decomposition, noisy records, reconstruction, road",
+            responses={409: {"model": Problem, "description": "The job is queued or running: its views come with its result"}})
 def job_views(job_id: str, service: ServiceDep):
-    if service.get(job_id) is None:
+    job = service.get(job_id)
+    if job is None:
         raise HTTPException(404, f"no job {job_id}")
+    if job.status in ("accepted", "running"):  # not a 404: the job exists, and its views may come
+        raise HTTPException(409, f"job {job_id} is {job.status}; its record views come with its result")
     return _views(views_file(service.job_dir(job_id)))
 
 
