@@ -224,6 +224,15 @@ def record_output_bytes(duration_s: float | None, sample_rate_hz: float, n_chann
     return OUTPUT_BASE_BYTES + int(TIMELINE_BYTES_PER_SAMPLE * samples + 2_000 * duration_s)
 
 
+def measured_output_bytes(case, csv_text: str, limits: Limits) -> int:
+    """A job on measured records (identify, calibrate): the records kept, and a result over their samples or
+    over the case's crossing, whichever is longer (:func:`case_output_bytes`)."""
+    rows = min(csv_text.count("\n") + 1, limits.max_result_values)
+    values = min(_result_values(case, rows), limits.max_result_values)
+    return len(csv_text.encode("utf-8", "replace")) + max(case_output_bytes(case, limits),
+                                                          OUTPUT_BASE_BYTES + OUTPUT_BYTES_PER_VALUE * values)
+
+
 def _count(n: float) -> str:
     return f"{n:.3g}" if n > 1e12 else f"{int(n):,}"
 

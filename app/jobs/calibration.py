@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 
+from .. import budget
 from ..errors import InputError
 from ..schemas import CaseSchema
 from ..tasks import hand_over, started
@@ -32,7 +33,8 @@ class Calibration(JobKind):
         # (the records' route takes the case as its form field "case")
         warnings = check_calibration(service, case, data, measured=csv_text is not None,
                                      prefix="" if csv_text is None else "case.")
-        job = self.create({"case": data, "measured": csv_text is not None}, data)
+        estimate = None if csv_text is None else budget.measured_output_bytes(case, csv_text, service.limits)
+        job = self.create({"case": data, "measured": csv_text is not None}, data, estimate)
         job = warned(service, job, warnings)
         if csv_text is not None:
             self.keep_measurements(job.id, csv_text)

@@ -32,7 +32,7 @@ class Identification(JobKind):
         data = case.model_dump(mode="json")
         warnings = check_submitted(service, case, data, measured=True, prefix="case.")
         attachments = service.attachments(data)
-        job = self.create({"case": data}, {"case": data})
+        job = self.create({"case": data}, {"case": data}, budget.measured_output_bytes(case, csv_text, service.limits))
         job = warned(service, job, warnings)
         self.keep_measurements(job.id, csv_text)
         self.launch(job, run_identify_task, data, csv_text, service.out_dir(job.id), service.cache_dir, attachments)

@@ -241,3 +241,29 @@ def test_each_kind_s_output_estimate_follows_its_size(api, wait_job, tmp_path):
         assert held(stream_study.json()["id"]) < 1e6
         for job in client.get("/api/jobs", params={"status": "accepted"}).json()["items"]:
             client.delete(f"/api/jobs/{job['id']}")
+
+
+def test_an_identification_on_records_longer_than_its_crossing_fits_its_estimate(api, small_case, wait_job,
+                                                                                 tmp_path):
+    from app.schemas import CaseSchema
+    from core.cases.case import run_case
+    from core.cases.measurements import records_from_simulation, write_records
+
+    case = small_case()
+    case["identification"] = {"response": "deflection", "stations": ["S4", "S5"], "method": "crossing",
+                              "inertia": "none", "accelerometers": []}
+    recorded = dict(case, identification=None, solver={**case.get("solver", {}), "free_vibration_time": 15.0})
+    simulation = run_case(CaseSchema.model_validate(recorded).to_core(), cache_dir=False)
+    settings = CaseSchema.model_validate(case).identification.to_core()
+    path = write_records(records_from_simulation(simulation, settings), tmp_path / "measured.csv")
+    with api(data_dir=tmp_path / "data", max_data_bytes=500_000_000) as client:
+        resp = client.post("/api/identify", data={"case": json.dumps(case)},
+                           files={"measurements": ("measured.csv", path.read_bytes(), "text/csv")})
+        assert resp.status_code == 201, resp.text
+        job_id = resp.json()["id"]
+        estimate = client.app.state.service.disk._held[job_id]
+        done = wait_job(client, job_id, timeout=120)
+        assert done["status"] == "successful", done  # held to an estimate over its records, not its crossing
+        written = sum(p.stat().st_size for p in (tmp_path / "data" / "jobs" / job_id).iterdir())
+        print(f"identify on {done['summary']['n_steps']} samples: estimated {estimate:,} bytes, wrote {written:,}")
+        assert written <= estimate
