@@ -7,10 +7,15 @@ over time taken into account (the HAC sandwich of Newey & West, pre-whitened), s
 level and the misfit the records show set the width (one covariance for the axles, one for sums of
 axles, :func:`core.wim.weigh.static_covariances`). The relative model uncertainty ``u`` (the study's:
 the calibration's fit residual and ``StudySetting.model_uncertainty`` in quadrature,
-:func:`band_uncertainty`) adds the weighing's common scale term ``u² W Wᵀ``
-(:func:`core.wim.weigh.model_scale_covariance`): ``(u·W)²`` to an axle's variance, ``(u·ΣW)²`` to a
-group's or the gross weight's, since a scale error moves every axle alike. Groups and the gross weight
-sum the axles' covariance.
+:func:`band_uncertainty`) adds the weighing's model term in two parts
+(:func:`core.wim.weigh.model_scale_covariance`, :func:`model_parts`): a **scale** part
+``u_s² W Wᵀ`` with ``u_s = SCALE_SHARE · u`` (``(u_s·W)²`` to an axle's variance, ``(u_s·ΣW)²`` to a
+group's or the gross weight's, since a scale error moves every axle alike) and a **redistribution**
+part with ``u_r = REDISTRIBUTION_SHARE · u`` that moves load between a truck's axles and keeps its
+total (``u_r² W_a² (1 − W_a²/ΣW²)`` to an axle, nothing to the gross weight). The calibration's
+residual after the support update is mostly shape error (load moved between axles), not scale
+error, hence the split; the two shares are tuned on populations 7 and 8 (docs/method.md). Groups
+and the gross weight sum the axles' covariance.
 A 95 % interval is ``W ± 1.96 σ``. The time-varying forces' 95 % bands are the identification's own
 (:mod:`core.identification.uncertainty`), with the same ``u``; their coverage is the share of samples
 of the true forces inside them.
@@ -30,20 +35,35 @@ import numpy as np
 from ..identification import build_problem
 from ..wim.weigh import Z95, model_scale_covariance, static_covariances
 
+#: The shares of the study's relative model uncertainty ``u`` (:func:`band_uncertainty`) taken as the
+#: model's scale uncertainty and as its redistribution between a truck's axles (:func:`model_parts`);
+#: tuned on the field setting's populations 7 and 8 (docs/method.md), never on the reported seeds.
+SCALE_SHARE = 0.5
+REDISTRIBUTION_SHARE = 3.5
+
+
+def model_parts(model_uncertainty: float) -> tuple[float, float]:
+    """The scale and redistribution parts ``(u_s, u_r)`` of a relative model uncertainty ``u``:
+    ``(SCALE_SHARE · u, REDISTRIBUTION_SHARE · u)``."""
+    u = float(model_uncertainty)
+    return SCALE_SHARE * u, REDISTRIBUTION_SHARE * u
+
 
 def static_intervals(model, stations, meas, paths, settings, best, static_n: np.ndarray, groups,
                      model_uncertainty: float = 0.0) -> dict:
     """One truck's 95 % intervals (N): ``axle`` and ``group`` (lists of ``[low, high]``; the groups of more
     than one axle), ``gross``, and the axles' standard deviations ``axle_std_n``. The covariance is the
     stream weighing's (:func:`core.wim.weigh.static_covariances`: one for axles, one for sums of axles)
-    plus its common scale term :func:`core.wim.weigh.model_scale_covariance` (``u² W Wᵀ``)."""
+    plus its model term :func:`core.wim.weigh.model_scale_covariance` with the scale and redistribution
+    parts of ``u`` (:func:`model_parts`)."""
     by_name = {s.name: s for s in stations}
     used = [by_name[n] for n in settings.stations]
     problem = build_problem(model, used, meas, paths, replace(settings, influence=best.influence or "auto"),
                             all_stations=stations)
     _, C, C_sums = static_covariances(problem)
     w = np.asarray(static_n, dtype=float)
-    scale = model_scale_covariance(w, model_uncertainty)
+    u_s, u_r = model_parts(model_uncertainty)
+    scale = model_scale_covariance(w, u_s, u_r)
     C, C_sums = C + scale, C_sums + scale
 
     def interval(value, var):
@@ -55,7 +75,8 @@ def static_intervals(model, stations, meas, paths, settings, best, static_n: np.
             "group": [interval(w[g].sum(), C_sums[np.ix_(g, g)].sum()) for g in grouped],
             "gross": interval(w.sum(), (C if w.size == 1 else C_sums).sum()),
             "axle_std_n": np.sqrt(np.clip(np.diag(C), 0.0, None)).tolist(),
-            "model_uncertainty": float(model_uncertainty)}
+            "model_uncertainty": float(model_uncertainty), "scale_uncertainty": u_s,
+            "redistribution_uncertainty": u_r}
 
 
 def band_samples(res, ident, length_m: float, model_uncertainty: float = 0.0) -> dict | None:
@@ -145,8 +166,12 @@ def coverage_summary(rows: list[dict], model_uncertainty: float = 0.0) -> dict:
             {"min": float(per_truck.min()), "median": float(np.median(per_truck)), "max": float(per_truck.max()),
              "n": int(per_truck.size)},
             "level": 0.95, "model_uncertainty": model_uncertainty,
+            "scale_uncertainty": model_parts(model_uncertainty)[0],
+            "redistribution_uncertainty": model_parts(model_uncertainty)[1],
             "method": "best method's static weights; least-squares covariance of constant loads with the "
-                      "residual's autocorrelation (HAC), as the stream weighing's",
+                      "residual's autocorrelation (HAC), as the stream weighing's, plus the model's scale "
+                      "part (every axle alike) and redistribution part (between a truck's axles, its "
+                      "total kept)",
             "samples_model_uncertainty": counted[0].get("model_uncertainty") if counted else None,
             "samples_method": "the best method's 95 % bands on the time-varying forces (core.identification."
                               "uncertainty), model uncertainty the calibration's residual"}

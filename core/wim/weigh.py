@@ -264,12 +264,30 @@ def static_covariances(problem, kinematics: Callable[[np.ndarray], np.ndarray] |
     return W, C[0], C[-1]
 
 
-def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float) -> np.ndarray:
-    """The covariance (N²) a relative uncertainty ``u`` of the model's scale adds to weights ``W``:
-    ``u² W Wᵀ``. A scale error moves every axle of an event by the same factor, so it adds
-    ``(u·W_a)²`` to an axle's variance and ``(u·Σ W)²`` to a sum's (not ``Σ (u·W_a)²``)."""
+def model_scale_covariance(weights_n: np.ndarray, model_uncertainty: float, redistribution: float = 0.0,
+                           vehicles: Sequence[Sequence[int]] | None = None) -> np.ndarray:
+    """The covariance (N²) the model's uncertainty adds to weights ``W``, in two parts.
+
+    * Its **scale** part ``u² W Wᵀ`` (``u = model_uncertainty``, relative): a scale error moves every
+      axle of an event by the same factor, so it adds ``(u·W_a)²`` to an axle's variance and
+      ``(u·Σ W)²`` to a sum's (not ``Σ (u·W_a)²``).
+    * Its **redistribution** part (``u_r = redistribution``, relative), per vehicle (``vehicles``: each
+      vehicle's axle indices; default one vehicle of every axle): an error of the model's shape moves
+      load between a vehicle's axles and keeps its total, ``u_r² (D − D 1 1ᵀ D / 1ᵀ D 1)`` with
+      ``D = diag(W²)`` over the vehicle's axles: positive semi-definite, it adds
+      ``u_r² W_a² (1 − W_a² / Σ W²)`` to an axle's variance and nothing to the vehicle's gross weight.
+    """
     w = np.asarray(weights_n, dtype=float)
-    return (model_uncertainty ** 2) * np.outer(w, w)
+    out = (float(model_uncertainty) ** 2) * np.outer(w, w)
+    if redistribution:
+        for idx in (vehicles if vehicles is not None else [range(w.size)]):
+            idx = np.asarray(list(idx), dtype=int)
+            d = w[idx] ** 2
+            total = d.sum()
+            if idx.size < 2 or total <= 0.0:
+                continue
+            out[np.ix_(idx, idx)] += float(redistribution) ** 2 * (np.diag(d) - np.outer(d, d) / total)
+    return out
 
 
 def scaled_weights(weights: VehicleWeights, factor: float) -> VehicleWeights:

@@ -3,6 +3,7 @@ loads within the binomial spread of the sample, and the study's coverage block c
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from core.identification import IdentificationSettings
 from core.studies.intervals import coverage_summary, truck_coverage
@@ -13,7 +14,7 @@ from ._two_axles import two_axle_crossing
 
 def _problem(rng, loads, sigma):
     # two axles 4 m apart crossing a 12 m span at 20 m/s, two stations: triangular influence lines
-    t, x, on, H = two_axle_crossing()
+    t, _x, on, H = two_axle_crossing()
     R = np.einsum("tsa,a->ts", H, loads) + rng.normal(0.0, sigma, (t.size, 2))
     return SimpleNamespace(H=H, R=R, on=on)
 
@@ -61,9 +62,10 @@ def test_coverage_pools_the_samples_of_the_trucks_bands():
     assert summary["samples_model_uncertainty"] == 0.02
 
 
-def test_study_intervals_add_the_stream_weighings_common_scale_term(monkeypatch):
-    """The model uncertainty u adds u² W Wᵀ (core.wim.weigh.model_scale_covariance): (u·W)² to an
-    axle's variance and (u·ΣW)² to the gross weight's, not Σ (u·W)²."""
+def test_study_intervals_add_the_scale_and_redistribution_parts_of_the_model_term(monkeypatch):
+    """The study's model uncertainty u adds u_s² W Wᵀ (u_s = SCALE_SHARE·u) and the redistribution part
+    (u_r = REDISTRIBUTION_SHARE·u, core.wim.weigh.model_scale_covariance): (u_s·W)² + u_r² W² (1 − W²/ΣW²)
+    to an axle's variance, (u_s·ΣW)² alone to the gross weight's (the truck's two axles are one group)."""
     from core.studies import intervals
 
     rng = np.random.default_rng(5)
@@ -76,10 +78,36 @@ def test_study_intervals_add_the_stream_weighings_common_scale_term(monkeypatch)
     def halves(u):
         iv = intervals.static_intervals(None, [], None, None, settings, best, w, ((0, 1),), u)
         return (np.array([(b - a) / 2 for a, b in iv["axle"]]), (iv["group"][0][1] - iv["group"][0][0]) / 2,
-                (iv["gross"][1] - iv["gross"][0]) / 2)
+                (iv["gross"][1] - iv["gross"][0]) / 2, iv)
 
-    a0, g0, s0 = halves(0.0)
-    a1, g1, s1 = halves(0.02)
-    np.testing.assert_allclose((a1 / Z95) ** 2 - (a0 / Z95) ** 2, (0.02 * w) ** 2, rtol=1e-9)
-    np.testing.assert_allclose((s1 / Z95) ** 2 - (s0 / Z95) ** 2, (0.02 * w.sum()) ** 2, rtol=1e-9)
-    np.testing.assert_allclose((g1 / Z95) ** 2 - (g0 / Z95) ** 2, (0.02 * w.sum()) ** 2, rtol=1e-9)
+    a0, g0, s0, _ = halves(0.0)
+    a1, g1, s1, iv = halves(0.02)
+    u_s, u_r = intervals.SCALE_SHARE * 0.02, intervals.REDISTRIBUTION_SHARE * 0.02
+    assert iv["scale_uncertainty"] == pytest.approx(u_s) and iv["redistribution_uncertainty"] == pytest.approx(u_r)
+    added = (u_s * w) ** 2 + u_r ** 2 * w ** 2 * (1.0 - w ** 2 / np.sum(w ** 2))
+    np.testing.assert_allclose((a1 / Z95) ** 2 - (a0 / Z95) ** 2, added, rtol=1e-9)
+    np.testing.assert_allclose((s1 / Z95) ** 2 - (s0 / Z95) ** 2, (u_s * w.sum()) ** 2, rtol=1e-9)
+    np.testing.assert_allclose((g1 / Z95) ** 2 - (g0 / Z95) ** 2, (u_s * w.sum()) ** 2, rtol=1e-9)
+
+
+def test_intervals_with_the_model_term_cover_a_known_scale_and_redistribution_error():
+    """Records with known white noise of a model whose scale is off by ε_s ~ N(0, u_s²) and that moves
+    load between the axles by ε_r ~ N(0, u_r²) (keeping the total): the HAC covariance plus the model
+    term with those u_s, u_r covers the true loads within the binomial spread."""
+    from core.wim.weigh import model_scale_covariance
+
+    rng = np.random.default_rng(23)
+    loads = np.array([60e3, 90e3])
+    u_s, u_r = 0.02, 0.06
+    n_rep, hits = 300, np.zeros(3)
+    for _ in range(n_rep):
+        W, C = static_covariance(_problem(rng, loads, sigma=1e4))
+        # a model error: W' = (1 + ε_s) W + redistribution with the covariance stated
+        R = model_scale_covariance(W, 0.0, u_r)
+        W = (1.0 + rng.normal(0.0, u_s)) * W + rng.multivariate_normal(np.zeros(2), R, method="eigh")
+        C = C + model_scale_covariance(W, u_s, u_r)
+        sd = np.sqrt(np.r_[np.diag(C), C.sum()])
+        hits += np.abs(np.r_[W, W.sum()] - np.r_[loads, loads.sum()]) <= Z95 * sd
+    share = hits / n_rep
+    spread = 2.0 * np.sqrt(0.95 * 0.05 / n_rep)
+    assert np.all(np.abs(share - 0.95) <= spread + 0.01), share
