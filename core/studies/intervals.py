@@ -12,9 +12,11 @@ the calibration's fit residual and ``StudySetting.model_uncertainty`` in quadrat
 ``u_s² W Wᵀ`` with ``u_s = SCALE_SHARE · u`` (``(u_s·W)²`` to an axle's variance, ``(u_s·ΣW)²`` to a
 group's or the gross weight's, since a scale error moves every axle alike) and a **redistribution**
 part with ``u_r = REDISTRIBUTION_SHARE · u`` that moves load between a truck's axles and keeps its
-total (``u_r² W_a² (1 − W_a²/ΣW²)`` to an axle, nothing to the gross weight). The calibration's
+total (``u_r² W_a² (1 − W_a²/ΣW²)`` to an axle, nothing to the gross weight), and the same
+redistribution inside each tandem or tridem with ``u_g = GROUP_SPLIT_SHARE · u`` (nothing to the
+group's total: the split one crossing leaves most open). The calibration's
 residual after the support update is mostly shape error (load moved between axles), not scale
-error, hence the split; the two shares are tuned on populations 7 and 8 (docs/method.md). Groups
+error, hence the split; the three shares are tuned on populations 7 and 8 (docs/method.md). Groups
 and the gross weight sum the axles' covariance.
 A 95 % interval is ``W ± 1.96 σ``. The time-varying forces' 95 % bands are the identification's own
 (:mod:`core.identification.uncertainty`), with the same ``u``; their coverage is the share of samples
@@ -40,13 +42,16 @@ from ..wim.weigh import Z95, model_scale_covariance, static_covariances
 #: tuned on the field setting's populations 7 and 8 (docs/method.md), never on the reported seeds.
 SCALE_SHARE = 0.5
 REDISTRIBUTION_SHARE = 3.5
+#: The share of ``u`` taken as the split's uncertainty inside a tandem or tridem (a redistribution
+#: between the axles of each group that keeps the group's total; :func:`model_parts`).
+GROUP_SPLIT_SHARE = 10.0
 
 
-def model_parts(model_uncertainty: float) -> tuple[float, float]:
-    """The scale and redistribution parts ``(u_s, u_r)`` of a relative model uncertainty ``u``:
-    ``(SCALE_SHARE · u, REDISTRIBUTION_SHARE · u)``."""
+def model_parts(model_uncertainty: float) -> tuple[float, float, float]:
+    """The scale, redistribution and group-split parts ``(u_s, u_r, u_g)`` of a relative model
+    uncertainty ``u``: ``(SCALE_SHARE · u, REDISTRIBUTION_SHARE · u, GROUP_SPLIT_SHARE · u)``."""
     u = float(model_uncertainty)
-    return SCALE_SHARE * u, REDISTRIBUTION_SHARE * u
+    return SCALE_SHARE * u, REDISTRIBUTION_SHARE * u, GROUP_SPLIT_SHARE * u
 
 
 def static_intervals(model, stations, meas, paths, settings, best, static_n: np.ndarray, groups,
@@ -62,21 +67,22 @@ def static_intervals(model, stations, meas, paths, settings, best, static_n: np.
                             all_stations=stations)
     _, C, C_sums = static_covariances(problem)
     w = np.asarray(static_n, dtype=float)
-    u_s, u_r = model_parts(model_uncertainty)
-    scale = model_scale_covariance(w, u_s, u_r)
+    u_s, u_r, u_g = model_parts(model_uncertainty)
+    grouped = [list(g) for g in groups if len(g) > 1]
+    # the truck's scale and redistribution parts, then the split inside each group (its total kept)
+    scale = model_scale_covariance(w, u_s, u_r) + model_scale_covariance(w, 0.0, u_g, grouped)
     C, C_sums = C + scale, C_sums + scale
 
     def interval(value, var):
         half = Z95 * math.sqrt(max(float(var), 0.0))
         return [float(value - half), float(value + half)]
 
-    grouped = [list(g) for g in groups if len(g) > 1]
     return {"axle": [interval(w[a], C[a, a]) for a in range(w.size)],
             "group": [interval(w[g].sum(), C_sums[np.ix_(g, g)].sum()) for g in grouped],
             "gross": interval(w.sum(), (C if w.size == 1 else C_sums).sum()),
             "axle_std_n": np.sqrt(np.clip(np.diag(C), 0.0, None)).tolist(),
             "model_uncertainty": float(model_uncertainty), "scale_uncertainty": u_s,
-            "redistribution_uncertainty": u_r}
+            "redistribution_uncertainty": u_r, "group_split_uncertainty": u_g}
 
 
 def band_samples(res, ident, length_m: float, model_uncertainty: float = 0.0) -> dict | None:
@@ -168,6 +174,7 @@ def coverage_summary(rows: list[dict], model_uncertainty: float = 0.0) -> dict:
             "level": 0.95, "model_uncertainty": model_uncertainty,
             "scale_uncertainty": model_parts(model_uncertainty)[0],
             "redistribution_uncertainty": model_parts(model_uncertainty)[1],
+            "group_split_uncertainty": model_parts(model_uncertainty)[2],
             "method": "best method's static weights; least-squares covariance of constant loads with the "
                       "residual's autocorrelation (HAC), as the stream weighing's, plus the model's scale "
                       "part (every axle alike) and redistribution part (between a truck's axles, its "

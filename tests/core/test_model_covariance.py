@@ -4,7 +4,12 @@ keeps its total; and the study's split of its model uncertainty into the two (co
 import numpy as np
 import pytest
 
-from core.studies.intervals import REDISTRIBUTION_SHARE, SCALE_SHARE, model_parts
+from core.studies.intervals import (
+    GROUP_SPLIT_SHARE,
+    REDISTRIBUTION_SHARE,
+    SCALE_SHARE,
+    model_parts,
+)
 from core.wim.weigh import model_scale_covariance
 
 
@@ -40,5 +45,6 @@ def test_the_parts_add_and_the_redistribution_stays_within_each_vehicle():
 
 
 def test_the_study_splits_its_model_uncertainty_by_the_tuned_shares():
-    assert model_parts(0.02) == pytest.approx((SCALE_SHARE * 0.02, REDISTRIBUTION_SHARE * 0.02))
-    assert model_parts(0.0) == (0.0, 0.0)
+    assert model_parts(0.02) == pytest.approx((SCALE_SHARE * 0.02, REDISTRIBUTION_SHARE * 0.02,
+                                               GROUP_SPLIT_SHARE * 0.02))
+    assert model_parts(0.0) == (0.0, 0.0, 0.0)

@@ -63,9 +63,10 @@ def test_coverage_pools_the_samples_of_the_trucks_bands():
 
 
 def test_study_intervals_add_the_scale_and_redistribution_parts_of_the_model_term(monkeypatch):
-    """The study's model uncertainty u adds u_s² W Wᵀ (u_s = SCALE_SHARE·u) and the redistribution part
-    (u_r = REDISTRIBUTION_SHARE·u, core.wim.weigh.model_scale_covariance): (u_s·W)² + u_r² W² (1 − W²/ΣW²)
-    to an axle's variance, (u_s·ΣW)² alone to the gross weight's (the truck's two axles are one group)."""
+    """The study's model uncertainty u adds u_s² W Wᵀ (u_s = SCALE_SHARE·u) and the redistribution parts
+    (u_r = REDISTRIBUTION_SHARE·u over the truck, u_g = GROUP_SPLIT_SHARE·u inside a group;
+    core.wim.weigh.model_scale_covariance): (u_s·W)² + (u_r² + u_g²) W² (1 − W²/ΣW²) to an axle's
+    variance (the truck's two axles are one group), (u_s·ΣW)² alone to the gross weight's and the group's."""
     from core.studies import intervals
 
     rng = np.random.default_rng(5)
@@ -82,9 +83,11 @@ def test_study_intervals_add_the_scale_and_redistribution_parts_of_the_model_ter
 
     a0, g0, s0, _ = halves(0.0)
     a1, g1, s1, iv = halves(0.02)
-    u_s, u_r = intervals.SCALE_SHARE * 0.02, intervals.REDISTRIBUTION_SHARE * 0.02
+    u_s, u_r, u_g = (share * 0.02 for share in (intervals.SCALE_SHARE, intervals.REDISTRIBUTION_SHARE,
+                                                intervals.GROUP_SPLIT_SHARE))
     assert iv["scale_uncertainty"] == pytest.approx(u_s) and iv["redistribution_uncertainty"] == pytest.approx(u_r)
-    added = (u_s * w) ** 2 + u_r ** 2 * w ** 2 * (1.0 - w ** 2 / np.sum(w ** 2))
+    assert iv["group_split_uncertainty"] == pytest.approx(u_g)
+    added = (u_s * w) ** 2 + (u_r ** 2 + u_g ** 2) * w ** 2 * (1.0 - w ** 2 / np.sum(w ** 2))
     np.testing.assert_allclose((a1 / Z95) ** 2 - (a0 / Z95) ** 2, added, rtol=1e-9)
     np.testing.assert_allclose((s1 / Z95) ** 2 - (s0 / Z95) ** 2, (u_s * w.sum()) ** 2, rtol=1e-9)
     np.testing.assert_allclose((g1 / Z95) ** 2 - (g0 / Z95) ** 2, (u_s * w.sum()) ** 2, rtol=1e-9)
