@@ -231,6 +231,16 @@ class TemperatureCompensationSchema(_Model):
                 "deck_temperature_c": readings}
 
 
+class StiffnessTrackingSchema(_Model):
+    """The weighing following the deck's stiffness from its own first frequency in the free
+    vibration after events (accelerometers; the weights times (f/reference_frequency)²)."""
+    __qualname__ = "StiffnessTracking"  # the name the API and error messages use
+
+    reference_frequency: float = Field(gt=0, le=1000, allow_inf_nan=False, description="The deck's first "
+                                       "frequency when the model was calibrated (Hz), as its accelerometers show it "
+                                       "in the free vibration after vehicles")
+
+
 class WimCaseSchema(_Model):
     """A weigh-in-motion installation, and the traffic and noise of a simulated stream over it."""
     __qualname__ = "WimCase"  # the name the API and error messages use
@@ -246,6 +256,9 @@ class WimCaseSchema(_Model):
                                            "stiffness following the deck's temperature (off by default)")
     temperature_compensation: TemperatureCompensationSchema | None = Field(
         None, description="The weighing compensated for the deck's measured temperature (none by default)")
+    stiffness_tracking: StiffnessTrackingSchema | None = Field(
+        None, description="The weighing following the deck's stiffness from its first frequency (none by default; "
+        "not with temperature_compensation)")
     solver: SolverSchema = SolverSchema()
     sample_rate: float = Field(500.0, gt=0, le=20000, description="The record's sampling rate (Hz); 1/sample_rate "
                                                                   "must be a whole number of solver time steps")
@@ -270,6 +283,11 @@ class WimCaseSchema(_Model):
             value = getattr(self.traffic, key)
             if isinstance(value, list) and len(value) != len(self.lanes):
                 raise ValueError(f"traffic.{key}: one value per lane: {len(self.lanes)} lane(s), got {len(value)}")
+        if self.stiffness_tracking is not None and self.temperature_compensation is not None:
+            raise ValueError("stiffness_tracking: give either temperature_compensation or stiffness_tracking, not both")
+        if self.stiffness_tracking is not None and not self.identification.accelerometers:
+            raise ValueError("stiffness_tracking: tracking the stiffness needs accelerometers "
+                             "(identification.accelerometers)")
         if self.kinematics.source == "records" and not self._axle_stations():
             raise ValueError("kinematics.stations: no station lies within a quarter span of the entry support "
                              "besides the weighing stations and accelerometers; name the stations to find axles with")
@@ -292,4 +310,6 @@ class WimCaseSchema(_Model):
                             accelerometers=tuple(self.identification.accelerometers), kinematics=self.kinematics.source,
                             detector_positions_m=tuple(self.kinematics.positions) if detectors else (),
                             axle_stations=() if detectors else tuple(self._axle_stations()),
-                            **(self.temperature_compensation.to_core() if self.temperature_compensation else {}))
+                            **(self.temperature_compensation.to_core() if self.temperature_compensation else {}),
+                            reference_frequency_hz=self.stiffness_tracking.reference_frequency
+                            if self.stiffness_tracking else 0.0)

@@ -98,6 +98,11 @@ class Installation:
         The deck's measured temperature over the record: ``(time_s, °C)`` readings on the record's
         clock, times increasing, interpolated linearly and held beyond the first and last; a single
         reading holds for the whole record. Needed when ``stiffness_per_kelvin`` is not 0.
+    reference_frequency_hz : float
+        Stiffness tracking instead: the deck's first frequency when the model was calibrated (Hz,
+        as the accelerometers' free vibration shows it); the weights of each window of the record
+        are multiplied by ``(f/f_ref)²``, ``f`` from its events' free vibration
+        (:mod:`core.wim.stiffness_tracking`). 0 (the default): no tracking.
     """
 
     bridge: object
@@ -112,9 +117,19 @@ class Installation:
     stiffness_per_kelvin: float = 0.0
     reference_temperature_c: float = 20.0
     deck_temperature_c: tuple[tuple[float, float], ...] = ()
+    reference_frequency_hz: float = 0.0
 
     def __post_init__(self):
         self._check_compensation()
+        f = self.reference_frequency_hz
+        if not (math.isfinite(f) and 0.0 <= f <= 1000.0):
+            raise CaseError("stiffness_tracking.reference_frequency", f"must be within 0 and 1000 Hz, got {f!r}")
+        if f > 0.0 and not self.accelerometers:
+            raise CaseError("stiffness_tracking.reference_frequency", "tracking the stiffness needs accelerometers "
+                            "(identification.accelerometers)")
+        if f > 0.0 and self.stiffness_per_kelvin != 0.0:
+            raise CaseError("stiffness_tracking", "give either temperature_compensation or stiffness_tracking, "
+                            "not both")
         names = [s.name for s in self.stations]
         if len(set(names)) != len(names):
             raise CaseError("stations", "station names must be unique")
@@ -143,6 +158,11 @@ class Installation:
     def compensates_temperature(self) -> bool:
         """Whether the weights are compensated for the deck's temperature."""
         return self.stiffness_per_kelvin != 0.0
+
+    @property
+    def tracks_stiffness(self) -> bool:
+        """Whether the weights follow the stiffness the deck's first frequency shows."""
+        return self.reference_frequency_hz > 0.0
 
     def deck_temperature_at(self, time_s: float) -> float:
         """The deck's temperature at ``time_s`` (°C, record clock): the readings interpolated."""

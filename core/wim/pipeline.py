@@ -20,12 +20,16 @@ from ..errors import CaseError
 from .events import LIGHT_GROSS_N, Event, FindSettings, find_vehicles
 from .installation import Installation
 from .record import StreamRecord
+from .stiffness_tracking import event_frequency, stiffness_factors
 from .weigh import EventVehicle, scaled_weights, weigh_event
 
 #: Default window and overlap (s) of :func:`weigh_file`: an event shorter than half the overlap is
 #: always whole in one window and taken from exactly one.
 WINDOW_S = 300.0
 OVERLAP_S = 30.0
+#: The free vibration used to track the stiffness starts this long (s) after the last vehicle's exit;
+#: an event is weighed with the median of the frequencies found within this time (s) of it.
+TAIL_DELAY_S, TRACK_SPAN_S = 0.05, 150.0
 
 
 def _vehicle_entry(veh, weights, event_index: int, residual: float, warnings: list[str]) -> dict:
@@ -57,6 +61,7 @@ def weigh_events(events: list[Event], installation: Installation, model, model_u
     beside a car can lend it; the weighing, every vehicle of the event together, is the better estimate.
     """
     vehicles, cars, event_rows = [], [], []
+    tracked = _tracked_factors(events, installation) if installation.tracks_stiffness else None
     for k, ev in enumerate(events):
         index = first_index + k
         trucks = [i for i, v in enumerate(ev.vehicles) if v.kind == "truck"]
@@ -84,6 +89,14 @@ def weigh_events(events: list[Event], installation: Installation, model, model_u
                 weighed = replace(weighed, vehicles=[scaled_weights(w, factor) for w in weighed.vehicles])
                 row.update(deck_temperature_c=installation.deck_temperature_at(0.5 * (ev.start_s + ev.end_s)),
                            stiffness_factor=factor)
+            if weighed is not None and installation.tracks_stiffness:
+                factor, n_tails = tracked[k]
+                if factor is None:
+                    row["warnings"].append(f"no free vibration long enough within {TRACK_SPAN_S:g} s to track the "
+                                           "deck's stiffness: weighed as calibrated")
+                else:
+                    weighed = replace(weighed, vehicles=[scaled_weights(w, factor) for w in weighed.vehicles])
+                    row.update(stiffness_factor=factor, stiffness_tails=n_tails)
             if weighed is not None:
                 row["residual_percent"] = weighed.residual_percent
                 light = [i for i in trucks if weighed.vehicles[i].gross_weight_n < light_gross_n]
@@ -104,6 +117,26 @@ def weigh_events(events: list[Event], installation: Installation, model, model_u
         if progress is not None:
             progress((k + 1) / max(len(events), 1))
     return {"vehicles": vehicles, "cars": len(cars), "car_list": cars, "events": event_rows}
+
+
+def _tracked_factors(events: list[Event], installation: Installation) -> list[tuple[float | None, int]]:
+    """Each event's stiffness over the calibrated one, from the free vibration of the events within
+    :data:`TRACK_SPAN_S` of it (the median of their first frequencies,
+    :mod:`core.wim.stiffness_tracking`), and how many tails gave one."""
+    f_ref = installation.reference_frequency_hz
+    times, estimates = [], []
+    for ev in events:
+        if ev.vehicles:
+            tail = max(v.kinematics.exit_s(ev.length_m) for v in ev.vehicles) + TAIL_DELAY_S
+            f = event_frequency(ev.record, installation.accelerometers, tail, f_ref)
+            if f is not None:
+                times.append(0.5 * (ev.start_s + ev.end_s))
+                estimates.append(f)
+    times_a, out = np.asarray(times), []
+    for ev in events:
+        near = [f for t, f in zip(times_a, estimates) if abs(t - 0.5 * (ev.start_s + ev.end_s)) <= TRACK_SPAN_S]
+        out.append((stiffness_factors(near, f_ref), len(near)))
+    return out
 
 
 def _model(installation: Installation, model):
@@ -131,6 +164,8 @@ def weigh_record(record: StreamRecord, installation: Installation, model=None,
 
 def _compensation(installation: Installation) -> dict:
     """The result's note of the temperature compensation (nothing when there is none)."""
+    if installation.tracks_stiffness:
+        return {"stiffness_tracking": {"reference_frequency_hz": installation.reference_frequency_hz}}
     if not installation.compensates_temperature:
         return {}
     return {"temperature_compensation": {"stiffness_per_kelvin": installation.stiffness_per_kelvin,

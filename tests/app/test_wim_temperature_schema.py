@@ -1,4 +1,4 @@
-"""The wim case file's temperature_compensation block: accepted into the installation, bad values
+"""The wim case file's temperature_compensation and stiffness_tracking blocks: accepted into the installation, bad values
 refused naming the field (a 422 over the API, an error line on the CLI)."""
 import pytest
 from pydantic import ValidationError
@@ -44,3 +44,16 @@ def test_bad_blocks_are_refused_naming_the_field(block, where, words):
     e = err.value.errors()[0]
     assert ".".join(str(p) for p in e["loc"]) == where
     assert words in e["msg"]
+
+
+def test_stiffness_tracking_reaches_the_installation_and_is_refused_beside_a_thermometer():
+    inst = WimCaseSchema.model_validate(_case(None) | {"stiffness_tracking": {"reference_frequency": 9.07}})
+    assert inst.to_installation().reference_frequency_hz == 9.07
+    both = _case({"stiffness_per_kelvin": -0.003, "reference": 15.0, "deck": 18.0}) | {
+        "stiffness_tracking": {"reference_frequency": 9.07}}
+    with pytest.raises(ValidationError) as err:
+        WimCaseSchema.model_validate(both)
+    assert "stiffness_tracking: give either" in err.value.errors()[0]["msg"]
+    with pytest.raises(ValidationError) as err:
+        WimCaseSchema.model_validate(_case(None) | {"stiffness_tracking": {"reference_frequency": 0}})
+    assert err.value.errors()[0]["loc"] == ("stiffness_tracking", "reference_frequency")
