@@ -44,6 +44,9 @@ MIN_LANE_SHARE = 0.04
 #: another's within this distance (m, an axle group's reach) is dropped: a wiggle of the entry gauge
 #: beside a group's axles (whose features are alike), which a fit may lend a quarter of their load.
 HEIGHT_SHARE, GROUP_REACH_M = 0.2, 2.5
+#: A vehicle's rear group of two axles this far apart (m), after a spacing longer than
+#: GROUP_REACH_M, is tried as three (:func:`_completed_groups`), kept if the residual falls by this share.
+SPLIT_GROUP_M, SPLIT_GROUP_GAIN = (1.7, 2.9), 0.003
 #: Every how many samples the speed search and the refinement read the records.
 SEARCH_STEP, REFINE_STEP = 4, 2
 #: Where activity shows no axle: a light vehicle of two axles this far apart (m).
@@ -204,6 +207,29 @@ def _refined(fit: RecordsFit, trials: list[dict], speed_range, max_spacing: floa
     return trials
 
 
+def _completed_groups(fit: RecordsFit, trials: list[dict], speed_range, max_spacing: float, bands,
+                      width: float) -> list[dict]:
+    """Each vehicle whose rear group is two axles :data:`SPLIT_GROUP_M` apart tried with a third
+    axle between them (a tridem whose middle entry the entry gauge did not show: on a light
+    trailer the slope of its first axle's response, falling by then, hides it), refined; kept if
+    the fit's residual falls by :data:`SPLIT_GROUP_GAIN` at least and the group's three loads are
+    each above :data:`MIN_AXLE_SHARE` of the vehicle's heaviest."""
+    for k in range(len(trials)):
+        s = list(trials[k]["s"])
+        if trials[k].get("light") or len(s) < 2 or not (SPLIT_GROUP_M[0] <= s[-1] <= SPLIT_GROUP_M[1]) \
+                or s[-2] <= GROUP_REACH_M:
+            continue
+        before = fit.solve(trials)
+        trial = dict(trials[k], s=s[:-1] + [0.5 * s[-1], 0.5 * s[-1]])
+        out = fit.refine(trials[:k] + [trial] + trials[k + 1:], speed_range, max_spacing, bands, width)
+        w = fit.axle_loads(out)[k]
+        after = fit.solve(out)
+        if after < (1.0 - SPLIT_GROUP_GAIN) * before and np.all(w[-3:] >= MIN_AXLE_SHARE * np.max(w)) \
+                and min(out[k]["s"][-2:]) >= MIN_AXLE_SPACING_M:
+            trials = out
+    return trials
+
+
 def _nearest_lane(lanes_y, y: float) -> int:
     """The lane whose centre is nearest ``y``."""
     return int(np.argmin(np.abs(np.asarray(lanes_y, dtype=float) - y)))
@@ -306,7 +332,8 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
     5. *refinement*: every vehicle's arrival, speed, spacings and lateral position by nonlinear
        least squares of all the stations' records, the axle loads eliminated (variable
        projection, :meth:`RecordsFit.refine`); implausible axles and vehicles dropped and the fit
-       repeated (:func:`_refined`);
+       repeated (:func:`_refined`); a rear group of two axles :data:`SPLIT_GROUP_M` apart is tried
+       as three (:func:`_completed_groups`: a tridem whose middle entry was hidden);
     6. *light vehicles*: a lone entry no found vehicle of its lane explains is tried as a light
        vehicle (two axles :data:`CAR_SPACING_M` apart, kept if the residual falls by
        :data:`LONE_ENTRY_GAIN`); activity the found vehicles leave unexplained while none of them is on the
@@ -376,6 +403,8 @@ def axles_from_records(window: StreamRecord, installation: Installation, model=N
         _search_speeds(search, trials, speed_range, 1)
     fit = RecordsFit(qs, dt, tables, track_m, entry_column, step=REFINE_STEP)
     trials = _refined(fit, trials, speed_range, max_axle_spacing_m, bands, width, lanes_y)
+
+    trials = _completed_groups(fit, trials, speed_range, max_axle_spacing_m, bands, width)
 
     def with_light(trials: list[dict], light: dict, gain: float = 0.0) -> list[dict] | None:
         """The trials with a light vehicle added and refined, if it stays one (a light vehicle more,

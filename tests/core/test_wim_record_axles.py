@@ -78,3 +78,24 @@ def test_the_records_fit_columns_are_the_response_tables():
             assert got.shape == want.shape
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(np.abs(want).max(), 1e-300))
         np.testing.assert_allclose(fit.columns(trial), expected[0], rtol=0, atol=1e-12 * max(np.abs(expected[0]).max(), 1e-300))
+
+
+def test_a_light_tridem_whose_middle_entry_is_hidden_keeps_its_three_axles():
+    """Lane 1: an empty 5-axle truck (26 kN on each tridem axle), as on the stream study's seed 6
+    (t = 105.2 s and 378.1 s) and seed 3 (t = 501.2 s): the slope of the tridem's first axle's
+    entry response, falling by then, hid the middle axle's entry; the fit took the group as two
+    axles about 2 m apart (here 2.06 m: 4 axles found). Tried as three (the middle one added and
+    refined) the residual falls by 0.6-2 % on those windows; found now with its 5 axles and
+    spacings within 0.15 m. A rear pair about 2 m apart that is one (a 4-axle truck, 2.2 m) stays
+    two: the added middle axle is fitted negative."""
+    inst = records.default_installation("records")
+    tridem = records.build_record(inst, [(1.0, [_truck((26, 49, 26, 26, 26), (3.55, 7.23, 1.31, 1.31), 18.3, 1, 0.5,
+                                                       wander_m=-0.04)], 1)], 6.0, seed=1, road="good")
+    pair = records.build_record(inst, [(1.0, [_truck((60, 100, 80, 80), (3.6, 7.0, 2.2), 20.0, 0, 0.5)], 5)], 6.0,
+                                road="good")
+    for built in (tridem, pair):
+        (v,) = [v for e in find_vehicles(built.record, inst) for v in e.vehicles if v.kind == "truck"]
+        (t,) = built.truth
+        assert v.n_axles == len(t.spacings_m) + 1
+        assert np.all(np.abs(np.array(v.spacings_m) - t.spacings_m) < 0.15)
+        assert abs(v.speed_m_s / t.speed_m_s - 1) < 0.02
