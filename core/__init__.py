@@ -47,6 +47,7 @@ _MODULES: dict[str, tuple[str, ...]] = {
     "core.identification": ("IdentificationSettings", "NoiseSpec", "Measurements", "IdentificationResult",
                             "identify", "measurements_from_simulation", "build_problem", "strategy_names",
                             "describe_strategies", "get_strategy"),
+    "core.identification.inputs": ("LOAD_PRIOR_RANGE",),
     "core.field.model": ("CalibrationSpec", "IdentificationModel", "KinematicsSpec", "calibrate_case",
                          "lines_from_dict", "lines_to_dict", "simulated_paths"),
     "core.field.detectors": ("DetectorSpec",),

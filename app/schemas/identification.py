@@ -5,7 +5,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from core import IdentificationSettings, NoiseSpec, describe_strategies, strategy_names
+from core import LOAD_PRIOR_RANGE, IdentificationSettings, NoiseSpec, describe_strategies, strategy_names
 
 from .base import _Model
 from .limits import each
@@ -80,6 +80,11 @@ class IdentificationSchema(_Model):
         None, description="Also subtract the bridge's damping-force response (default: no for 'paper', "
                           "yes for the other methods when an inertia term is used)")
     trim_fraction: float = Field(0.1, ge=0, lt=0.5, description="Span share excluded at each end (trimmed error)")
+    load_prior: float | None = Field(
+        None, ge=LOAD_PRIOR_RANGE[0], le=LOAD_PRIOR_RANGE[1],
+        description="Method 'crossing' only: a vehicle-dynamics prior on the time-varying loads, the standard "
+                    "deviation of each axle's load about its static weight as a share of the mean static axle "
+                    "weight (e.g. 0.3, the field setting's); omitted: a weak prior")
     contact_patch: ContactPatchSchema | None = Field(
         default_factory=ContactPatchSchema, description="The tyre contact patch the identification model assumes. "
         + _PATCH_TEXT)
@@ -92,6 +97,8 @@ class IdentificationSchema(_Model):
     def _sensors(self):
         if self.inertia == "sensors" and not self.accelerometers:
             raise ValueError("accelerometers: inertia 'sensors' needs at least one accelerometer station")
+        if self.load_prior is not None and self.method != "crossing":
+            raise ValueError(f"load_prior: applies to method 'crossing' only, not {self.method!r}")
         return self
 
     def to_core(self) -> IdentificationSettings:
@@ -99,4 +106,4 @@ class IdentificationSchema(_Model):
             response=self.response, stations=tuple(self.stations), method=self.method, inertia=self.inertia,
             accelerometers=tuple(self.accelerometers), regularization=self.regularization, noise=self.noise.to_core(),
             influence=self.influence, include_damping=self.include_damping, trim_fraction=self.trim_fraction,
-            contact_patch=_patch(self.contact_patch))
+            contact_patch=_patch(self.contact_patch), load_prior=self.load_prior)
