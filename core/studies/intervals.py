@@ -7,7 +7,7 @@ over time taken into account (the HAC sandwich of Newey & West, pre-whitened), s
 level and the misfit the records show set the width (one covariance for the axles, one for sums of
 axles, :func:`core.wim.weigh.static_covariances`). The relative model uncertainty ``u`` (the study's:
 the calibration's fit residual and ``StudySetting.model_uncertainty`` in quadrature,
-:func:`band_uncertainty`) adds the weighing's model term in two parts
+:func:`band_uncertainty`) adds the weighing's model term in three parts
 (:func:`core.wim.weigh.model_scale_covariance`, :func:`model_parts`): a **scale** part
 ``u_s² W Wᵀ`` with ``u_s = SCALE_SHARE · u`` (``(u_s·W)²`` to an axle's variance, ``(u_s·ΣW)²`` to a
 group's or the gross weight's, since a scale error moves every axle alike) and a **redistribution**
@@ -59,8 +59,8 @@ def static_intervals(model, stations, meas, paths, settings, best, static_n: np.
     """One truck's 95 % intervals (N): ``axle`` and ``group`` (lists of ``[low, high]``; the groups of more
     than one axle), ``gross``, and the axles' standard deviations ``axle_std_n``. The covariance is the
     stream weighing's (:func:`core.wim.weigh.static_covariances`: one for axles, one for sums of axles)
-    plus its model term :func:`core.wim.weigh.model_scale_covariance` with the scale and redistribution
-    parts of ``u`` (:func:`model_parts`)."""
+    plus its model term :func:`core.wim.weigh.model_scale_covariance` with the scale, redistribution and
+    group-split parts of ``u`` (:func:`model_parts`)."""
     by_name = {s.name: s for s in stations}
     used = [by_name[n] for n in settings.stations]
     problem = build_problem(model, used, meas, paths, replace(settings, influence=best.influence or "auto"),
@@ -177,8 +177,8 @@ def coverage_summary(rows: list[dict], model_uncertainty: float = 0.0) -> dict:
             "group_split_uncertainty": model_parts(model_uncertainty)[2],
             "method": "best method's static weights; least-squares covariance of constant loads with the "
                       "residual's autocorrelation (HAC), as the stream weighing's, plus the model's scale "
-                      "part (every axle alike) and redistribution part (between a truck's axles, its "
-                      "total kept)",
+                      "part (every axle alike) and redistribution parts (between a truck's axles, its "
+                      "total kept; between a group's axles, its total kept)",
             "samples_model_uncertainty": counted[0].get("model_uncertainty") if counted else None,
             "samples_method": "the best method's 95 % bands on the time-varying forces (core.identification."
                               "uncertainty), model uncertainty the calibration's residual"}
