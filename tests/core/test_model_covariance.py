@@ -1,6 +1,6 @@
 """The model term of the static weights' intervals (core.wim.weigh.model_scale_covariance) in its two
 parts: a scale part u_s² W Wᵀ and a redistribution part that moves load between a vehicle's axles and
-keeps its total; and the study's split of its model uncertainty into the two (core.studies.intervals)."""
+keeps its total; and the study's split of its model uncertainty into its parts (core.studies.intervals)."""
 import numpy as np
 import pytest
 
