@@ -33,7 +33,8 @@ import uvicorn
 from app.main import create_app
 from app.settings import Settings
 
-#: Examples per operation in the fuzzing phase (CI-sized: the whole run takes a minute or two here).
+#: Examples per operation in the fuzzing phase (CI-sized: the whole run takes a few minutes here; 60 gives
+#: about 20 000 requests, and the command's timeout grows with it).
 MAX_EXAMPLES = int(os.environ.get("AXLELOAD_FUZZ_EXAMPLES", "12"))
 
 
@@ -76,7 +77,7 @@ def test_every_operation_conforms_to_its_openapi_schema(fuzz_server, tmp_path):
          "positive_data_acceptance,use_after_free", "--max-examples", str(MAX_EXAMPLES), "--workers", "1", "--seed", "9",
          "--phases", "examples,coverage,fuzzing,stateful", "--request-timeout", "60", "--max-response-time", "30",
          "--generation-deterministic", "--report", "junit,har", "--report-dir", str(report), "--no-color"],
-        capture_output=True, text=True, timeout=1200, cwd=tmp_path)
+        capture_output=True, text=True, timeout=max(1200, 100 * MAX_EXAMPLES), cwd=tmp_path)
     summary = proc.stdout[-6000:]
     assert proc.returncode == 0, summary
     # A 5xx shows as a "Server error" failure and as "[5xx] curl ..." lines under it; plain digits
@@ -89,8 +90,11 @@ def test_every_operation_conforms_to_its_openapi_schema(fuzz_server, tmp_path):
 
 
 #: Fewest generated ``POST /api/jobs`` bodies the CI profile must see accepted (201): at this profile
-#: (seed 9, 12 examples, all phases and modes) 45 of 3 182 were on 2026-12-18; the run prints its count.
-MIN_ACCEPTED_JOBS = 20
+#: (seed 9, 12 examples, all phases and modes) 6 of 3 186 were on 2026-12-18, 4 of them ran to ``successful``
+#: and 2 were deleted by the stateful phase (45 of 3 182 were accepted before, 41 of them to fail: RK4's
+#: stability limit, a vehicle stopping on the deck, wheels off its width; those are sub-stepped or 422s
+#: now). The run prints its count.
+MIN_ACCEPTED_JOBS = 5
 
 
 def _report_generated_jobs(report: Path, base: str) -> None:
@@ -115,3 +119,5 @@ def _report_generated_jobs(report: Path, base: str) -> None:
     print(f"POST /api/jobs: {sum(statuses.values())} generated bodies, statuses {dict(sorted(statuses.items()))}; "
           f"accepted jobs now {dict(sorted(ran.items()))}")
     assert statuses[201] >= MIN_ACCEPTED_JOBS, (dict(statuses), dict(ran))
+    # What can be known at submission is a 422 there: none of the accepted jobs failed.
+    assert not ran["failed"], (dict(statuses), dict(ran))
