@@ -90,8 +90,8 @@ def test_every_operation_conforms_to_its_openapi_schema(fuzz_server, tmp_path):
 
 
 #: Fewest generated ``POST /api/jobs`` bodies the CI profile must see accepted (201): at this profile
-#: (seed 9, 12 examples, all phases and modes) 6 of 3 186 were on 2026-12-18, 4 of them ran to ``successful``
-#: and 2 were deleted by the stateful phase (45 of 3 182 were accepted before, 41 of them to fail: RK4's
+#: (seed 9, 12 examples, all phases and modes) 6 of 3 200 were on 2026-12-18, and all 6 ran to ``successful``
+#: (45 of 3 182 were accepted before, 41 of them to fail: RK4's
 #: stability limit, a vehicle stopping on the deck, wheels off its width; those are sub-stepped or 422s
 #: now). The run prints its count.
 MIN_ACCEPTED_JOBS = 5
