@@ -23,23 +23,28 @@ def _running(client, job_id, wait_job) -> dict:
                     until=lambda j: j["status"] != "accepted" and (j["progress"] > 0 or j["status"] != "running"))
 
 
+#: A work limit under which a plate's RK4 run at 0.05 s fails when it runs, not at submission: 45 steps × 8 modes
+#: pass the costing, the 12 sub-steps per step the plate's modes need (known once they are solved) do not.
+TIGHT_WORK = 2000
+
+
+def _coarse(case: dict, integrator: str = "rk4") -> dict:
+    case["solver"].update(time_step=0.05, integrator=integrator)
+    return case
+
+
 def test_engine_error_in_a_worker_fails_that_job_naming_the_field(api, small_case, wait_job):
-    off_deck = small_case()
-    off_deck["vehicles"][0]["lateral_position"] = 7.9  # wheels 1 m either side: off the 8 m deck
-    off_deck["vehicles"][0]["track"] = 2.0
-    beyond = small_case()
-    beyond["vehicles"][0]["start_position"] = 500.0  # starts past the 12 m bridge
-    with api(executor="process", max_workers=1) as client:
+    # Crossings the schema or the submission can refuse (wheels off the deck, a start beyond the bridge) are
+    # 422s now (tests/app/test_schema_crossing.py); what is left to the worker is what needs the modes.
+    with api(executor="process", max_workers=1, max_solver_work=TIGHT_WORK) as client:
         queued_then_deleted = []
-        ids = [_submit(client, off_deck)]
-        queued_then_deleted.append(_submit(client, small_case()))
-        ids.append(_submit(client, beyond))
-        good = _submit(client, small_case())
+        ids = [_submit(client, _coarse(small_case()))]
+        queued_then_deleted.append(_submit(client, _coarse(small_case(), "newmark")))
+        ids.append(_submit(client, _coarse(small_case("road-good"))))
+        good = _submit(client, _coarse(small_case(), "newmark"))  # Newmark needs no sub-steps
         assert client.delete(f"/api/jobs/{queued_then_deleted[0]}").json()["status"] == "dismissed"
-        first, second = (wait_job(client, i) for i in ids)
-        assert first["status"] == "failed" and first["error"].startswith("vehicles.0.lateral_position: ")
-        assert second["status"] == "failed" and second["error"].startswith("vehicles.0.start_position: ")
-        for job in (first, second):
+        for job in (wait_job(client, i) for i in ids):
+            assert job["status"] == "failed" and job["error"].startswith("solver.time_step: "), job["error"]
             assert "Error" not in job["error"] and "Traceback" not in job["error"]
         assert wait_job(client, good)["status"] == "successful"  # the pool lives on
         assert client.get(f"/api/jobs/{queued_then_deleted[0]}").json()["status"] == "dismissed"
@@ -82,13 +87,12 @@ def test_delete_stops_the_running_worker_within_a_second(api, small_case, long_c
 def test_a_sweep_with_no_successful_case_is_failed(api, small_case, wait_job):
     base = small_case()
     base["identification"] = None
-    base["vehicles"][0]["track"] = 2.0
-    with api(executor="process", max_workers=2) as client:
-        resp = client.post("/api/sweeps", json={"base": base, "grid": {
-            "vehicles.0.lateral_position": [7.5, 7.6, 7.7, 7.8, 7.9, 8.0]}})
+    with api(executor="process", max_workers=2, max_solver_work=TIGHT_WORK) as client:
+        resp = client.post("/api/sweeps", json={"base": base, "grid": {  # RK4's sub-steps over the work limit
+            "solver.time_step": [0.03, 0.04, 0.05, 0.06, 0.08, 0.1]}})
         assert resp.status_code == 201, resp.text
         done = wait_job(client, resp.json()["id"], timeout=120)
         assert done["status"] == "failed" and done["message"] == "0/6 cases successful"
-        assert done["error"].startswith("6 of 6 cases failed") and "vehicles.0.lateral_position" in done["error"]
+        assert done["error"].startswith("6 of 6 cases failed") and "solver.time_step" in done["error"]
         rows = client.get(f"/api/jobs/{done['id']}/result").json()["rows"]
         assert [r["status"] for r in rows] == ["failed"] * 6

@@ -228,6 +228,15 @@ def process_dashboard(browser_context, process_server):
         yield board, app
 
 
+@pytest.fixture
+def tight_dashboard(browser_context, tmp_path):
+    """A fresh page on an app whose solver work limit (``AXLELOAD_MAX_SOLVER_WORK``) is 2 000: a plate's RK4
+    sub-steps, which only its modes can tell, make a job over it fail when it runs (a failed job to show)."""
+    app = create_app(Settings(data_dir=tmp_path, executor="inline", max_solver_work=2000))
+    with _serve(app) as (base, _), _dashboard_on(browser_context, base) as board:
+        yield board
+
+
 @pytest.fixture(scope="session")
 def screenshots_dir() -> Path:
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)

@@ -152,13 +152,16 @@ def test_refused_case_shows_the_api_errors_and_creates_no_job(dashboard, client)
     assert client.get("/api/jobs").json()["total"] == total
 
 
-def test_failed_job_shows_its_error(dashboard):
+def test_failed_job_shows_its_error(tight_dashboard):
+    # 45 steps × 8 modes pass the costing before the run; RK4 needs 12 sub-steps per step for the plate's modes,
+    # over the service's work limit of 2 000: the job fails in the worker, naming the field.
+    dashboard = tight_dashboard
     dashboard.load_preset("baseline")
     dashboard.shrink_bridge()
     dashboard.el("solver-time-step").fill("0.05")
     dashboard.run(expect="failed")
     text = dashboard.el("run-error").inner_text()
-    assert "solver.time_step" in text and "RK4 is unstable" in text
+    assert "solver.time_step" in text and "RK4" in text and "Traceback" not in text
 
 
 def test_jobs_panel_lists_opens_and_deletes(dashboard, client):
