@@ -177,9 +177,12 @@ def to_json(result: dict) -> dict:
             "warnings": list(v["warnings"]),
             "moses_gross_weight_n": _round(v.get("moses_gross_weight_n")),
         })
-    return {"schema": WIM_SCHEMA, "vehicles": vehicles, "cars": int(result.get("cars", 0)),
-            "events": result.get("events", []), "record": result.get("record", {}),
-            "kinematics": result.get("kinematics"), "model": result.get("model")}
+    doc = {"schema": WIM_SCHEMA, "vehicles": vehicles, "cars": int(result.get("cars", 0)),
+           "events": result.get("events", []), "record": result.get("record", {}),
+           "kinematics": result.get("kinematics"), "model": result.get("model")}
+    # How the weights were corrected for the deck's stiffness, when they were (absent otherwise: the same bytes).
+    doc.update({key: result[key] for key in ("temperature_compensation", "stiffness_tracking") if key in result})
+    return doc
 
 
 def write_wim_outputs(result: dict, out_dir, limits: LegalLimits = LegalLimits()) -> list[Path]:

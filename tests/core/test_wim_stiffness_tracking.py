@@ -15,6 +15,7 @@ import pytest
 from core import CaseError, modal_model
 from core.wim.installation import default_installation
 from core.wim.pipeline import weigh_record
+from core.wim.report import to_json
 from core.wim.stiffness_tracking import decay_frequency, event_frequency
 from core.wim.stream import simulate_stream
 from core.wim.temperature import TemperatureSpec
@@ -86,6 +87,7 @@ def test_the_warm_deck_tracked_by_its_frequency_weighs_as_calibrated(streams):
     factors = [e["stiffness_factor"] for e in tracked["events"] if e["vehicles"]]
     assert factors and all(abs(f - 0.985) < 0.003 for f in factors)
     assert tracked["stiffness_tracking"] == {"reference_frequency_hz": f_ref}
+    assert to_json(tracked)["stiffness_tracking"] == tracked["stiffness_tracking"]
 
 
 def test_bad_tracking_inputs_are_refused_naming_the_field():

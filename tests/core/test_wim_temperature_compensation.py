@@ -16,6 +16,7 @@ import pytest
 from core import CaseError, modal_model
 from core.wim.installation import default_installation
 from core.wim.pipeline import weigh_record
+from core.wim.report import to_json
 from core.wim.stream import simulate_stream
 from core.wim.temperature import TemperatureSpec
 from core.wim.traffic import TrafficSpec
@@ -59,6 +60,8 @@ def test_the_compensation_removes_the_warm_decks_bias(streams):
         np.testing.assert_allclose(v["gross_weight_interval_n"], np.asarray(u["gross_weight_interval_n"]) * factor,
                                    rtol=1e-12)
     assert compensated["temperature_compensation"] == {"stiffness_per_kelvin": K, "reference_c": 15.0}
+    assert to_json(compensated)["temperature_compensation"] == compensated["temperature_compensation"]
+    assert "temperature_compensation" not in to_json(plain)  # vehicles.json as before without the block
     assert all(e["stiffness_factor"] == pytest.approx(factor) for e in compensated["events"] if e["vehicles"])
     assert "temperature_compensation" not in plain
     assert not any("stiffness_factor" in e for e in plain["events"])
