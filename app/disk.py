@@ -65,6 +65,54 @@ def size_text(n: float) -> str:
 _size = size_text
 
 
+def check_written(out_dir: str | Path | None, what: str) -> None:
+    """In a job's work, right after it closed files it wrote itself into its directory ``out_dir`` (the engine's
+    record, the dashboard's views: not through :func:`app.tasks.store_files`): raise
+    :class:`~app.errors.OutputOverBudget` when the directory now holds more than the job's allowance (the
+    estimate the disk budget held for it, :data:`app.tasks.ALLOWANCE`), or the file system keeps less than
+    :data:`FREE_MARGIN_BYTES` free. The job then fails saying so, and what it wrote is removed
+    (:meth:`DiskBudget.discard_outputs`). Without ``out_dir`` (files that travel back to the service, as on
+    Dask) nothing is on disk yet: the service counts them when it stores them."""
+    if out_dir is None:
+        return
+    from . import tasks
+
+    allowance, job_dir = tasks.ALLOWANCE.get() or (None, None)
+    check_output(Path(job_dir or out_dir), allowance, what=what)
+
+
+def check_output(directory: Path, allowance: int | None, files: dict[str, bytes] | None = None,
+                 what: str = "its result") -> None:
+    """Refuse (:class:`~app.errors.OutputOverBudget`) a job's directory holding more than ``allowance`` bytes
+    once ``files`` (name → bytes, replacing those of the same names) are written, or the file system then
+    keeping less than :data:`FREE_MARGIN_BYTES` free."""
+    from .errors import OutputOverBudget
+
+    files = files or {}
+    adding = sum(len(data) for data in files.values())
+    replaced = 0
+    for name in files:
+        try:
+            replaced += (directory / name).stat().st_size
+        except OSError:
+            pass
+    if allowance is not None:
+        held = tree_bytes(directory) - replaced + adding
+        if held > allowance:
+            raise OutputOverBudget(
+                f"the job's output outgrew its estimate: {what} brought its directory to {size_text(held)} against "
+                f"the {size_text(allowance)} the disk budget (AXLELOAD_MAX_DATA_BYTES) held for it; what it wrote "
+                "was removed")
+    try:
+        free = shutil.disk_usage(directory).free
+    except OSError:
+        return
+    if free - max(0, adding - replaced) < FREE_MARGIN_BYTES:
+        raise OutputOverBudget(f"the job's files ({what}) leave less than {size_text(FREE_MARGIN_BYTES)} free in the "
+                               "service's data directory; delete finished jobs (DELETE /api/jobs/{id}) to free space, "
+                               "then run it again")
+
+
 class DiskBudget:
     """The data directory's use against ``max_data_bytes`` (None: only the file system's free space)."""
 

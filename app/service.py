@@ -373,7 +373,7 @@ class JobService:
             finally:
                 tasks.ALLOWANCE.reset(token)
         if isinstance(exc, OutputOverBudget):
-            self.disk.discard_outputs(job_id, keep=(jobs.base.MEASUREMENTS_FILE,))
+            self.disk.discard_outputs(job_id, keep=self.kinds[kind].kept_inputs)
         if exc is None:
             if not self.store.finish(job_id, "successful", "done", summary=summary):
                 # Dismissed (or deleted) while the worker was writing: its files are not wanted.

@@ -29,6 +29,10 @@ class Settings(BaseSettings):
     dask_address: str | None = Field(None, description="Dask scheduler address, e.g. tcp://10.0.0.5:8786; "
                                                        "setting it selects the 'dask' executor")
     max_sweep_cases: int = Field(1000, ge=1, le=100_000, description="Largest sweep grid accepted")
+    max_table2_runs: int = Field(
+        100, ge=1, description="Most runs (presets × seeds) of a Table 2 job in the field setting, each about 13 s "
+                               "of one worker: 100 runs ≈ 22 min (15 presets × 5 seeds, the default, fit; 15 × 20 "
+                               "≈ 65 min is refused, 422 at seeds)")
     max_time_steps: int = Field(
         200_000, ge=1000, description="Largest simulation accepted (time steps); the solver keeps mode shapes "
                                       "under every wheel at every half step: ~0.8 GB at this limit with 6 wheels "

@@ -46,6 +46,9 @@ class JobKind(abc.ABC):
     #: Files of the job's directory that serve some of :attr:`result_formats` instead of ``result.json``
     #: and ``result.npz``: format → (file name, media type).
     result_files: ClassVar[dict[str, tuple[str, str]]] = {}
+    #: Files of the job's directory that are its input (kept for a rerun), not its output: kept when a job
+    #: whose output outgrew its share of the disk budget has what it wrote removed.
+    kept_inputs: ClassVar[tuple[str, ...]] = (MEASUREMENTS_FILE,)
 
     def __init__(self, service: JobService):
         self.service = service

@@ -15,6 +15,7 @@ from ..schemas import CaseSchema
 from ..tasks import hand_over, started
 from .base import JobKind, register
 from .layout import check_calibration, warned
+from .simulation import bounded, check_rk4_steps
 
 
 @register
@@ -33,12 +34,15 @@ class Calibration(JobKind):
         # (the records' route takes the case as its form field "case")
         warnings = check_calibration(service, case, data, measured=csv_text is not None,
                                      prefix="" if csv_text is None else "case.")
+        if csv_text is None:  # its vehicles simulated alone
+            check_rk4_steps(case, service.limits)
         estimate = None if csv_text is None else budget.measured_output_bytes(case, csv_text, service.limits)
         job = self.create({"case": data, "measured": csv_text is not None}, data, estimate)
         job = warned(service, job, warnings)
         if csv_text is not None:
             self.keep_measurements(job.id, csv_text)
-        self.launch(job, run_calibrate_task, data, service.out_dir(job.id), service.cache_dir, csv_text)
+        self.launch(job, run_calibrate_task, data, service.out_dir(job.id), service.cache_dir, csv_text,
+                    service.limits.as_dict())
         return job
 
     def rerun(self, job):
@@ -47,10 +51,10 @@ class Calibration(JobKind):
 
 
 def run_calibrate_task(case_data: dict, out_dir: str | None, cache_dir: str | bool, csv_text: str | None = None,
-                       progress=None) -> dict:
+                       limits: dict | None = None, progress=None) -> dict:
     """Calibrate a case's identification model with its vehicles (simulated alone, or their measured
     crossing ``csv_text``); the calibrated model file is the result (``result.json``); the summary
-    holds the factors found."""
+    holds the factors found. Its simulations are held to ``limits`` (:func:`~app.jobs.simulation.bounded`)."""
     import io
 
     from core import calibrate_case, read_records
@@ -60,7 +64,7 @@ def run_calibrate_task(case_data: dict, out_dir: str | None, cache_dir: str | bo
     started(progress)
     case = CaseSchema.model_validate(case_data)
     records = None if csv_text is None else read_records(io.StringIO(csv_text))
-    calib = calibrate_case(case.to_core(), records=records, cache_dir=cache_dir)
+    calib = calibrate_case(bounded(case.to_core(), limits), records=records, cache_dir=cache_dir)
     files = {"result.json": json.dumps(calibrated_model_document(case, calib), allow_nan=False).encode()}
     summary = {"stiffness_factor": calib.stiffness_factor, "mass_factor": calib.mass_factor,
                "damping_ratio": calib.damping_ratio, "residual_percent": calib.residual_percent}

@@ -8,6 +8,7 @@ residual views. Its accelerometers are checked before it is queued, as a simulat
 from __future__ import annotations
 
 from .. import budget
+from ..disk import check_written
 from ..errors import InputError
 from ..schemas import CaseSchema
 from ..tasks import deliver, materialised, started, views_dir
@@ -45,7 +46,9 @@ class Identification(JobKind):
 def run_identify_task(case_data: dict, csv_text: str, out_dir: str | None, cache_dir: str | bool,
                       attachments: dict[str, bytes] | None = None, progress=None) -> dict:
     """Identify axle loads from measured records; delivers the result like
-    :func:`app.jobs.simulation.run_case_task`."""
+    :func:`app.jobs.simulation.run_case_task` (it runs no time integration: no solver limits to pass); the
+    views it writes to the job's directory are counted against the job's disk allowance as soon as they are
+    written (:func:`app.disk.check_written`)."""
     import io
 
     from core import identify_case, read_records
@@ -59,4 +62,5 @@ def run_identify_task(case_data: dict, csv_text: str, out_dir: str | None, cache
         result = identify_case(case, records, cache_dir=cache_dir)
         with views_dir(out_dir) as views:
             write_measured_views(case, records, result, views.path, cache_dir)  # reconstruction, residual
+        check_written(out_dir, "its record views")
     return deliver(result, out_dir, "result", views.files)

@@ -7,6 +7,8 @@ work is a 422, a warning comes back in the new job's ``message`` (and again in t
 """
 from __future__ import annotations
 
+from ..budget import Limits
+from ..disk import check_written
 from ..errors import InputError
 from ..schemas import CaseSchema
 from ..tasks import Throttle, bridge_model, deliver, materialised, started, views_dir
@@ -84,6 +86,7 @@ def run_case_task(case_data: dict, out_dir: str | None, cache_dir: str | bool, s
         result = sim.to_dict()
         with views_dir(out_dir) as views:
             write_views(case, sim, views.path, stem, cache_dir)  # what the dashboard draws beyond the result
+        check_written(out_dir, "its record views")  # (written by the views writer, not store_files)
     return deliver(result, out_dir, stem, views.files)
 
 
@@ -92,7 +95,7 @@ def simulated(data: dict, cache_dir: str | bool, limits: dict | None, progress=N
     ``limits`` once its file is read."""
     from core import run_case
 
-    from ..budget import Limits, check_model
+    from ..budget import check_model
 
     schema_case = CaseSchema.model_validate(data)
     case = schema_case.to_core()
@@ -110,5 +113,18 @@ def bounded(case, limits):
     submission, not knowing the modes, could not count."""
     from dataclasses import replace
 
-    return replace(case, settings=replace(case.settings, max_time_steps=limits.max_time_steps,
-                                          max_work=limits.max_solver_work))
+    return replace(case, settings=bounded_solver(case.settings, limits))
+
+
+def bounded_solver(settings, limits):
+    """Solver settings (:class:`core.SolverSettings`) held to the service's ``limits`` (a
+    :class:`~app.budget.Limits` or its dict; None: as they are): every simulation a job runs, whatever its
+    kind, is refused at ``solver.time_step`` over ``AXLELOAD_MAX_TIME_STEPS`` or ``AXLELOAD_MAX_SOLVER_WORK``
+    (RK4's sub-steps counted) instead of running on to the solver's own default bound."""
+    from dataclasses import replace
+
+    if limits is None:
+        return settings
+    if isinstance(limits, dict):
+        limits = Limits(**limits)
+    return replace(settings, max_time_steps=limits.max_time_steps, max_work=limits.max_solver_work)

@@ -15,10 +15,12 @@ from pathlib import Path
 
 from .. import budget
 from ..cli_stream import CSV_UP_TO_S
+from ..disk import check_written
 from ..errors import InputError
 from ..schemas.streams import StreamRequestSchema
 from ..tasks import Throttle, bridge_model, hand_over, materialised, started, views_dir
 from .base import JobKind, register
+from .simulation import bounded_solver
 
 #: The files of a stream job a client may fetch, by the name of their link.
 FILES = {"truth": "truth.json", "forces": "forces.npz"}
@@ -40,7 +42,8 @@ class Stream(JobKind):
         data = {"case": case.model_dump(mode="json"), "duration": duration, "seed": seed, "format": fmt}
         attachments = service.attachments(data["case"])
         job = self.create({"stream": data}, data)
-        self.launch(job, run_stream_task, data, job.id, service.out_dir(job.id), service.cache_dir, attachments)
+        self.launch(job, run_stream_task, data, job.id, service.out_dir(job.id), service.cache_dir, attachments,
+                    service.limits.as_dict())
         return job
 
     def rerun(self, job):
@@ -84,9 +87,11 @@ class Stream(JobKind):
 
 
 def run_stream_task(data: dict, job_id: str, out_dir: str | None, cache_dir: str | bool,
-                    attachments: dict[str, bytes] | None = None, progress=None) -> dict:
+                    attachments: dict[str, bytes] | None = None, limits: dict | None = None, progress=None) -> dict:
     """Simulate a stream (:func:`core.simulate_stream`): the record, ``truth.json``, ``forces.npz`` and
-    the summary (``result.json``)."""
+    the summary (``result.json``). Each of its simulated segments is held to ``limits``
+    (:func:`~app.jobs.simulation.bounded_solver`); its files, written where the job's directory is, are counted
+    against the job's disk allowance once written (:func:`app.disk.check_written`)."""
     from core import simulate_stream, write_forces, write_json_atomic, write_stream
 
     from ..schemas.wim import WimCaseSchema
@@ -98,7 +103,8 @@ def run_stream_task(data: dict, job_id: str, out_dir: str | None, cache_dir: str
         installation = case.to_installation()
         model = bridge_model(case.bridge.to_core(), cache_dir)
         record, truth = simulate_stream(model, installation, case.traffic.to_core(seed=seed), duration,
-                                        sample_rate_hz=case.sample_rate, settings=case.solver.to_core(),
+                                        sample_rate_hz=case.sample_rate,
+                                        settings=bounded_solver(case.solver.to_core(), limits),
                                         noise=case.noise.to_core(seed, case.kinematics), progress=Throttle(progress),
                                         temperature=case.temperature.to_core())
     name = f"record.{fmt}"
@@ -106,8 +112,10 @@ def run_stream_task(data: dict, job_id: str, out_dir: str | None, cache_dir: str
     doc["record"] = name
     with views_dir(out_dir) as files:
         write_stream(record, Path(files.path) / name)
+        check_written(out_dir, "its record")
         write_forces(truth, Path(files.path) / FILES["forces"])
         write_json_atomic(doc, Path(files.path) / FILES["truth"])
+    check_written(out_dir, "its record, forces and truth")
     base = f"/api/streams/{job_id}"
     lanes = [{"lane": k, "trucks": sum(v["lane"] == k and v["kind"] == "truck" for v in doc["vehicles"]),
               "cars": sum(v["lane"] == k and v["kind"] == "car" for v in doc["vehicles"])}

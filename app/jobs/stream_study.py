@@ -13,6 +13,7 @@ from .. import budget
 from ..schemas.stream_study import StreamStudyRequestSchema
 from ..tasks import Throttle, hand_over, materialised, started
 from .base import JobKind, register
+from .simulation import bounded_solver
 
 
 @register
@@ -38,7 +39,7 @@ class StreamStudy(JobKind):
         data = {**request.model_dump(mode="json"), "case": case.model_dump(mode="json")}
         attachments = service.attachments(data["case"])
         job = self.create({"stream_study": data}, data)
-        self.launch(job, run_stream_study_task, data, service.out_dir(job.id), attachments)
+        self.launch(job, run_stream_study_task, data, service.out_dir(job.id), attachments, service.limits.as_dict())
         return job
 
     def rerun(self, job):
@@ -55,10 +56,17 @@ class StreamStudy(JobKind):
 
 
 def run_stream_study_task(data: dict, out_dir: str | None, attachments: dict[str, bytes] | None = None,
-                          progress=None) -> dict:
+                          limits: dict | None = None, progress=None) -> dict:
     """Simulate, weigh and score a stream (:func:`core.run_stream_study`): ``result.json``
-    (stream_accuracy.json) and ``stream_accuracy.md``."""
-    from core import IDEALISED_STREAM, StreamSetting, run_stream_study, stream_markdown
+    (stream_accuracy.json) and ``stream_accuracy.md``; its simulations (the stream's segments, the calibration
+    crossings) held to ``limits`` (:func:`~app.jobs.simulation.bounded_solver`)."""
+    from core import (
+        IDEALISED_STREAM,
+        SolverSettings,
+        StreamSetting,
+        run_stream_study,
+        stream_markdown,
+    )
 
     from ..schemas.wim import WimCaseSchema
 
@@ -71,7 +79,8 @@ def run_stream_study_task(data: dict, out_dir: str | None, attachments: dict[str
         setting = StreamSetting() if data["setting"] == "realistic" else IDEALISED_STREAM
         study = run_stream_study(installation, case.traffic.to_core(seed=seed), duration, seed=seed,
                                  noise=case.noise.to_core(seed, case.kinematics), setting=setting, kinematics=kinds,
-                                 progress=Throttle(progress), temperature=case.temperature.to_core())
+                                 progress=Throttle(progress), temperature=case.temperature.to_core(),
+                                 solver=bounded_solver(SolverSettings(), limits))
     files = {"result.json": json.dumps(study, allow_nan=False).encode(),
              "stream_accuracy.md": stream_markdown(study).encode()}
     summary = {kin: {"trucks": study[kin]["trucks"], "detected": study[kin]["detected"],

@@ -18,10 +18,11 @@ import threading
 import time
 from contextlib import contextmanager
 
-from core import write_json_atomic
+from core import atomic_write, write_json_atomic
 
 from .. import budget, tasks
-from ..errors import InputError, error_text
+from ..disk import check_output
+from ..errors import InputError, OutputOverBudget, error_text
 from ..runner import JobCancelled
 from ..schemas import StudyRequestSchema
 from ..tasks import started
@@ -77,9 +78,10 @@ class Study(JobKind):
 
     def _run(self, job_id: str, data: dict, attachments: dict | None) -> None:
         service, store = self.service, self.service.store
-        source = {"request": data, "attachments": attachments}
+        source = {"request": data, "attachments": attachments, "limits": service.limits.as_dict()}
         n, seed = data["trucks"], data["seed"]
         partial = work = None
+        allowance = service.disk.allowance(job_id)  # what its directory may hold (the disk budget's estimate)
         try:
             if not store.mark_running(job_id):
                 return  # dismissed (or deleted) before it started
@@ -88,7 +90,7 @@ class Study(JobKind):
                              span=(0.05, 0.98))
             prepared = work.one(prepare_study_task, source, n, seed, service.cache_dir)
             with study_setting(source, local=True) as setting:
-                partial = PartialStudy(service.result_file(job_id), setting, prepared, n, seed)
+                partial = PartialStudy(service.result_file(job_id), setting, prepared, n, seed, allowance)
             work.args_of = lambda chunk: (source, prepared, n, seed, chunk, service.cache_dir)
             work.start(chunk_ranges(n, service.runner.workers, MAX_TRUCKS_PER_CHUNK))
             while work.outstanding:
@@ -99,6 +101,7 @@ class Study(JobKind):
                 partial.add(got[1])
             study = partial.study()
             summary, files = study_outputs(study)
+            check_output(service.job_dir(job_id), allowance, files, "its result")  # (replacing the partial one)
             tasks.store_files(files, service.job_dir(job_id))
             partial = None  # the final result is written
             store.finish(job_id, "successful", f"{n} trucks", summary=summary)
@@ -109,6 +112,9 @@ class Study(JobKind):
             if not isinstance(cause, ValueError):
                 log.error("study %s failed", job_id, exc_info=cause)
             error = error_text(cause, service.redact)
+            if isinstance(cause, OutputOverBudget):  # what it wrote goes, no partial result kept
+                partial = None
+                service.disk.discard_outputs(job_id)
             store.finish(job_id, "failed", "failed", error=error)
             self._stopped(job_id, partial, f"the study failed: {error}")
         finally:
@@ -121,7 +127,7 @@ class Study(JobKind):
             return
         try:
             partial.write(reason if not self.service.closing else "the service was shut down before it finished")
-        except OSError as exc:
+        except (OSError, OutputOverBudget) as exc:
             log.warning("study %s: could not write its partial result: %s", job_id, exc)
 
 
@@ -145,8 +151,9 @@ def check_layout(request: StudyRequestSchema) -> None:
 class PartialStudy:
     """The rows of a study's trucks as their chunks end, and ``result.json`` of those done so far."""
 
-    def __init__(self, path, setting, prepared, n_trucks: int, seed: int):
+    def __init__(self, path, setting, prepared, n_trucks: int, seed: int, allowance: int | None = None):
         self.path, self.setting, self.prepared, self.n, self.seed = path, setting, prepared, n_trucks, seed
+        self.allowance = allowance  # what the job's directory may hold (None: no disk budget)
         self.rows: dict[int, dict] = {}
         self._dirty, self._written = False, -1e9
 
@@ -171,7 +178,9 @@ class PartialStudy:
         doc = {**self.study(), "complete": False, "n_done": len(self.rows)}
         if stopped:
             doc["stopped"] = stopped
-        write_json_atomic(doc, self.path)
+        data = json.dumps(doc, allow_nan=False).encode()
+        check_output(self.path.parent, self.allowance, {self.path.name: data}, "its partial result")
+        atomic_write(self.path, lambda fh: fh.write(data))
         self._dirty, self._written = False, time.monotonic()
 
 
@@ -193,20 +202,28 @@ def study_outputs(study: dict) -> tuple[dict, dict[str, bytes]]:
 @contextmanager
 def study_setting(source, local: bool = False):
     """The study's :class:`~core.studies.accuracy.StudySetting`: ``source`` itself, or built from a request
-    (``{"request": ..., "attachments": ...}``: its case's modes file written where this process can read
-    it; ``local``: the service's own paths, for what does not read the bridge)."""
+    (``{"request": ..., "attachments": ..., "limits": ...}``: its case's modes file written where this process
+    can read it, its simulations held to the service's limits (:func:`~app.jobs.simulation.bounded_solver`);
+    ``local``: the service's own paths, for what does not read the bridge)."""
+    from dataclasses import replace
+
     from core import baseline_setting, setting_from_case
+
+    from .simulation import bounded_solver
 
     if not isinstance(source, dict):
         yield source
         return
     data, attachments = source["request"], None if local else source["attachments"]
+    limits = source.get("limits")
     if data["case"] is None:
-        yield baseline_setting()
+        setting = baseline_setting()
+        yield replace(setting, solver=bounded_solver(setting.solver, limits))
         return
     with tasks.materialised(data["case"], attachments) as case_data:
         request = StudyRequestSchema.model_validate({**data, "case": case_data})
-        yield setting_from_case(request.case.to_core())
+        setting = setting_from_case(request.case.to_core())
+        yield replace(setting, solver=bounded_solver(setting.solver, limits))
 
 
 def prepare_study_task(source, n_trucks: int, seed: int, cache_dir: str | bool | None, progress=None):

@@ -24,7 +24,8 @@ from pathlib import Path
 from core import CaseError
 
 from .. import budget
-from ..errors import InputError, error_text
+from ..disk import check_written
+from ..errors import InputError, OutputOverBudget, error_text
 from ..runner import JobCancelled
 from ..schemas.streams import WimOptionsSchema, WimRequestSchema
 from ..schemas.wim import WimCaseSchema
@@ -35,6 +36,8 @@ from .wim_chunks import args_of_ranges, check_ranges, wim_windows_task, window_c
 
 log = logging.getLogger(__name__)
 _HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+#: An uploaded record as the job's directory keeps it (for a rerun).
+RECORD_FILES = ("record.csv", "record.h5")
 
 
 @register
@@ -43,6 +46,7 @@ class Weighing(JobKind):
     result_formats = ("json", "csv", "md")
     result_files = {"json": ("vehicles.json", "application/json"), "csv": ("vehicles.csv", "text/csv"),
                     "md": ("report.md", "text/markdown")}
+    kept_inputs = RECORD_FILES  # (an uploaded record)
 
     def format_refusal(self, fmt: str) -> str:
         return "a wim job's result is json (vehicles.json), csv (vehicles.csv) or md (report.md)"
@@ -97,8 +101,12 @@ class Weighing(JobKind):
         on one; the outputs are those of :func:`run_wim_task`."""
         from core import merge_windows
 
+        from .. import tasks
+
         service, store = self.service, self.service.store
         work = None
+        # Its writes in this thread held to its share of the disk budget, as a job's on a worker.
+        token = tasks.ALLOWANCE.set((service.disk.allowance(job_id), str(service.job_dir(job_id))))
         try:
             if not store.mark_running(job_id):
                 return
@@ -122,8 +130,11 @@ class Weighing(JobKind):
             cause = exc.cause if isinstance(exc, ChunkFailed) else exc
             if not isinstance(cause, ValueError):
                 log.error("weighing %s failed", job_id, exc_info=cause)
+            if isinstance(cause, OutputOverBudget):  # what it wrote goes; an uploaded record stays (a rerun)
+                service.disk.discard_outputs(job_id, keep=self.kept_inputs)
             store.finish(job_id, "failed", "failed", error=error_text(cause, service.redact))
         finally:
+            tasks.ALLOWANCE.reset(token)
             if work is not None:
                 work.stop()
             service.untrack(job_id)
@@ -133,7 +144,7 @@ class Weighing(JobKind):
         request = WimRequestSchema.model_validate({**data, "stream": data["stream"] or "upload"})
         if data["stream"] is not None:
             return self.submit(request)
-        kept = [p for p in (self.service.job_dir(job.id) / n for n in ("record.csv", "record.h5")) if p.is_file()]
+        kept = [p for p in (self.service.job_dir(job.id) / n for n in RECORD_FILES) if p.is_file()]
         if not kept:
             raise InputError("measurements", f"the record job {job.id[:8]} was submitted with is missing")
         return self.submit(request, kept[0].read_bytes())
@@ -234,6 +245,7 @@ def wim_outputs(data: dict, result: dict, line: dict, out_dir: str | None) -> di
     forces = forces_npz(result["vehicles"])
     with views_dir(out_dir) as views:
         write_wim_outputs(result, views.path, limits)
+    check_written(out_dir, "its vehicle table and report")
     over = sum(1 for v in result["vehicles"] if v["gross_weight_n"] > limits.gross_n
                or any(a > limits.single_axle_n for a in v["axle_loads_n"]))
     summary = {"trucks": len(result["vehicles"]), "cars": result["cars"], "events": len(result["events"]),

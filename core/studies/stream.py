@@ -86,7 +86,8 @@ def records_variant(installation: Installation) -> Installation:
     return replace(installation, kinematics="records", detector_positions_m=(), axle_stations=entry)
 
 
-def _calibrated_model(truth, installation: Installation, setting: StreamSetting, noise: SensorNoise, seed: int):
+def _calibrated_model(truth, installation: Installation, setting: StreamSetting, noise: SensorNoise, seed: int,
+                      solver: SolverSettings = SolverSettings()):
     """The identification model, calibrated (when asked) as an installation does it."""
     from ..vehicles.vehicle import DEFAULT_TRUCK, RigidBodyVehicle
 
@@ -104,7 +105,7 @@ def _calibrated_model(truth, installation: Installation, setting: StreamSetting,
     for lane in installation.lanes:
         veh = RigidBodyVehicle(speed_m_s=setting.calibration_speed_m_s, lateral_position_m=lane.y_m,
                                start_position_m=-10.0, track_m=1.8, **DEFAULT_TRUCK)
-        res = simulate(truth, [veh], None, stations, SolverSettings(free_vibration_s=1.0))
+        res = simulate(truth, [veh], None, stations, replace(solver, free_vibration_s=1.0))
         clean = np.stack([(res.stations[n].strain if installation.response == "strain" else
                            res.stations[n].deflection_m) for n in names], axis=1)
         records = clean + rms * rng.standard_normal(clean.shape)
@@ -218,18 +219,19 @@ def run_stream_study(installation: Installation, traffic: TrafficSpec, duration_
                      noise: SensorNoise = SensorNoise(), setting: StreamSetting = StreamSetting(),
                      kinematics: tuple[str, ...] = ("detectors", "records"),
                      progress: Callable[[float], None] | None = None,
-                     temperature: TemperatureSpec | None = None) -> dict:
+                     temperature: TemperatureSpec | None = None, solver: SolverSettings = SolverSettings()) -> dict:
     """Simulate a stream, weigh it with and without detectors, and score both (module docstring).
     ``temperature``: the true bridge's stiffness following the deck's temperature (the calibration is at
-    its reference temperature)."""
+    its reference temperature). ``solver``: the simulations' settings (a service's work limits,
+    ``max_time_steps`` / ``max_work``; the default as before)."""
     truth = modal_model(dataclasses.replace(installation.bridge, damping_ratio=setting.truth_damping_ratio))
     traffic = replace(traffic, seed=seed)
     noise = replace(noise, seed=seed) if hasattr(noise, "seed") else noise
     record, stream_truth = simulate_stream(truth, installation, traffic, duration_s, noise=noise,
-                                           temperature=temperature)
+                                           temperature=temperature, settings=solver)
     if progress is not None:
         progress(0.3)
-    model, calib = _calibrated_model(truth, installation, setting, noise, seed)
+    model, calib = _calibrated_model(truth, installation, setting, noise, seed, solver)
     out = {"schema": STREAM_SCHEMA, "setting": {"description": setting.description, "duration_s": duration_s,
                                                 "seed": seed, "traffic": dataclasses.asdict(traffic),
                                                 "noise": dataclasses.asdict(noise),
