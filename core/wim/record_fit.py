@@ -51,7 +51,6 @@ class RecordsFit:
         rms = np.sqrt(np.mean(records**2, axis=0))
         self.weights = 1.0 / np.maximum(rms, 1e-6 * rms.max(initial=0.0) + 1e-300)
         self.b = (records * self.weights).T.ravel()
-        self.row_time = np.tile(self.time, self.n_s)
         self.tables, self.track, self.entry_column = tables, track_m, entry_column
         self._entry_x: dict[tuple[int, float, float], float] = {}
         self._entry_line: dict[tuple[int, float], tuple[np.ndarray, np.ndarray]] = {}
@@ -86,8 +85,7 @@ class RecordsFit:
         arrival, offsets = self.offsets(trial)
         v, length = trial["v"], self.tables.length_m
         out = [np.zeros((self.n_s, self.n_t, offsets.size)) for _ in range(3 if derivatives else 1)]
-        i0 = int(np.searchsorted(self.time, arrival, side="right"))
-        i1 = min(self.n_t, int(np.searchsorted(self.time, arrival + (offsets[-1] + length) / v)) + 1)
+        i0, i1 = self.band(trial)
         if i1 > i0:
             x = (self.time[i0:i1] - arrival)[:, None] * v - offsets[None, :]
             on = (x > 0.0) & (x < length)
@@ -104,6 +102,14 @@ class RecordsFit:
                     out[1][:, i0:i1] = step * (mask / dx)
         out = [c.reshape(self.n_s * self.n_t, -1) for c in out]
         return tuple(out) if derivatives else out[0]
+
+    def band(self, trial: dict) -> tuple[int, int]:
+        """The samples ``[i0, i1)`` outside which the trial's columns are zero: from its front
+        axle's arrival to its rear axle's exit (a sample more, in case of rounding)."""
+        arrival, offsets = self.offsets(trial)
+        i0 = int(np.searchsorted(self.time, arrival, side="right"))
+        i1 = min(self.n_t, int(np.searchsorted(self.time, arrival + (offsets[-1] + self.tables.length_m) / trial["v"])) + 1)
+        return i0, i1
 
     def solve(self, trials: list[dict]) -> float:
         """Least-squares loads of every trial's axles (kept in ``self.loads``); the residual norm."""
@@ -135,44 +141,79 @@ class RecordsFit:
         trial = trials[k]
 
         line, on_span = self.axle_line(trial["y"]), self.tables.length_m
+        dline = np.diff(line, axis=1)  # line[:, i + 1] - line[:, i], as the interpolation takes it
         x0, dx = float(self.tables.x_m[0]), float(self.tables.x_m[1] - self.tables.x_m[0])
         n_a, tr_AtA = AtA.shape[0], float(np.trace(AtA))
+        peaks = "peaks" in trial
+        if peaks:
+            t_peaks = np.asarray(trial["peaks"], dtype=float)
+        else:
+            arrival_s, offsets_s = self.offsets(trial)
+        known: dict[float, float] = {}  # score by speed (a finer grid holds the best of the coarser)
 
-        def score(v: float) -> float:
-            arrival, offsets = self.offsets(dict(trial, v=float(v)))
-            # its band of samples: from the front axle's arrival to the rear axle's exit (a sample
-            # more, in case of rounding: a row with no axle on the span adds nothing)
-            i0 = int(np.searchsorted(self.time, arrival, side="right"))
-            i1 = min(self.n_t, int(np.searchsorted(self.time, arrival + (offsets[-1] + on_span) / v)) + 1)
-            x = (self.time[i0:i1] - arrival)[:, None] * v - offsets[None, :]
-            on = (x > 0.0) & (x < on_span)
-            if not on.any():  # the trial never on the span: the others' fit alone
-                return alone
-            band = slice(i0, i1)
-            # the trial's weighted columns over its band: its axle line interpolated (as
-            # ResponseTables.columns, zero off the span)
-            f = (x - x0) / dx
-            i = np.clip(np.floor(f).astype(np.int64), 0, line.shape[1] - 2)
-            frac = np.where(on, f - i, 0.0)
-            lo_v = np.take(line, i, axis=1)
-            H = (lo_v + (np.take(line, i + 1, axis=1) - lo_v) * frac) * on
-            H = H.reshape(-1, H.shape[2])
-            HtH = H.T @ H
-            Htb = H.T @ B[:, band].ravel()
-            AtH = A3[:, band].reshape(H.shape[0], -1).T @ H
-            m = n_a + H.shape[1]
-            G = np.empty((m, m))
-            G[:n_a, :n_a], G[:n_a, n_a:], G[n_a:, :n_a], G[n_a:, n_a:] = AtA, AtH, AtH.T, HtH
-            rhs = np.concatenate([Atb, Htb])
-            G.flat[::m + 1] += 1e-10 * max((tr_AtA + float(np.trace(HtH))) / m, 1e-300)
-            w = np.linalg.solve(G, rhs)
-            return math.sqrt(max(btb - float(w @ rhs), 0.0))
+        def scores(grid: np.ndarray) -> list[float]:
+            """The residual norm at each speed of ``grid``: the trial's columns over its band of
+            samples (from the front axle's arrival to the rear axle's exit, a sample more in case of
+            rounding: a row with no axle on the span adds nothing), built for the whole grid at once,
+            then the normal equations by blocks at each speed."""
+            todo = [float(v) for v in grid if float(v) not in known]
+            bands, rows, arrivals, offs = [], [], [], []
+            for v in todo:
+                if peaks:
+                    arrival = t_peaks[0] - self.entry_x(trial["lane"], trial["y"], v) / v
+                    offsets = (t_peaks - t_peaks[0]) * v
+                else:
+                    arrival, offsets = arrival_s, offsets_s
+                i0 = int(np.searchsorted(self.time, arrival, side="right"))
+                i1 = min(self.n_t, int(np.searchsorted(self.time, arrival + (offsets[-1] + on_span) / v)) + 1)
+                bands.append((i0, max(i0, i1)))
+                rows.append(max(i1 - i0, 0))
+                arrivals.append(arrival)
+                offs.append(offsets)
+            if todo:
+                n = np.asarray(rows, dtype=np.int64)
+                seg = np.repeat(np.arange(len(todo)), n)
+                idx = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + np.repeat([b[0] for b in bands], n)
+                x = (self.time[idx] - np.asarray(arrivals)[seg])[:, None] * np.asarray(todo)[seg, None] \
+                    - np.asarray(offs)[seg]
+                on = (x > 0.0) & (x < on_span)
+                # the trial's weighted columns: its axle line interpolated (as ResponseTables.columns,
+                # zero off the span)
+                f = (x - x0) / dx
+                i = np.clip(np.floor(f).astype(np.int64), 0, line.shape[1] - 2)
+                frac = np.where(on, f - i, 0.0)
+                H_all = (np.take(line, i, axis=1) + np.take(dline, i, axis=1) * frac) * on
+                starts = np.cumsum(n) - n
+                count = np.concatenate([[0], np.cumsum(on.any(axis=1))])
+                any_on = count[starts + n] > count[starts]
+                m = n_a + H_all.shape[2]
+            Gs, rhss, which = [], [], []
+            for q, v in enumerate(todo):
+                if n[q] == 0 or not any_on[q]:  # the trial never on the span: the others' fit alone
+                    known[v] = alone
+                    continue
+                band = slice(*bands[q])
+                H = H_all[:, starts[q]:starts[q] + n[q]].reshape(-1, H_all.shape[2])
+                HtH = H.T @ H
+                Htb = H.T @ B[:, band].ravel()
+                AtH = A3[:, band].reshape(H.shape[0], -1).T @ H
+                G = np.empty((m, m))
+                G[:n_a, :n_a], G[:n_a, n_a:], G[n_a:, :n_a], G[n_a:, n_a:] = AtA, AtH, AtH.T, HtH
+                G.flat[::m + 1] += 1e-10 * max((tr_AtA + float(np.trace(HtH))) / m, 1e-300)
+                Gs.append(G)
+                rhss.append(np.concatenate([Atb, Htb]))
+                which.append(v)
+            if which:
+                W = np.linalg.solve(np.stack(Gs), np.stack(rhss)[:, :, None])[:, :, 0]
+                for v, w, rhs in zip(which, W, rhss):
+                    known[v] = math.sqrt(max(btb - float(w @ rhs), 0.0))
+            return [known[float(v)] for v in grid]
 
         lo, hi = speed_range
         best, step = None, SPEED_STEP_COARSE
         grid = np.exp(np.arange(math.log(lo), math.log(hi) + 1e-12, step))
         while True:
-            best = float(grid[int(np.argmin([score(v) for v in grid]))])
+            best = float(grid[int(np.argmin(scores(grid)))])
             if step <= SPEED_STEP_FINE * 1.0001:
                 return best
             grid = best * np.exp(np.arange(-step, step + 1e-12, step / 5))
@@ -221,16 +262,31 @@ class RecordsFit:
 
         def jacobian(p):
             st = evaluate(p)
-            out, a0 = [], 0
+            # the model's derivatives, each trial's only over its band of samples; elsewhere its
+            # columns are zero, and so are these, with the signs the products of those zeros have
+            # (LAPACK's reflections take the sign of a zero: the same signs, the same steps)
+            D = np.empty((self.n_s, self.n_t, p.size))
+            a0 = c = 0
             for tr, (_, hx, hy), n in zip(unpack(p), st["parts"], layout):
+                i0, i1 = self.band(tr)
                 w = st["w"][a0:a0 + n + 1]
-                gx = hx * w[None, :]  # each axle's response moved by dx
-                out.append(-tr["v"] * gx.sum(axis=1))  # arrival
-                out.append((self.row_time - tr["t"]) * gx.sum(axis=1))  # speed
-                out += [-gx[:, j + 1:].sum(axis=1) for j in range(n)]  # spacing j moves the axles behind it
-                out.append((hy * w[None, :]).sum(axis=1))  # lateral position
+                zero = 0.0 * w
+                D[:, :, c] = -tr["v"] * zero.sum()
+                D[:, :, c + 1] = (self.time - tr["t"]) * zero.sum()
+                for j in range(n):
+                    D[:, :, c + 2 + j] = -zero[j + 1:].sum()
+                D[:, :, c + 2 + n] = zero.sum()
+                if i1 > i0:
+                    gx = hx.reshape(self.n_s, self.n_t, -1)[:, i0:i1] * w  # each axle's response moved by dx
+                    g = gx.sum(axis=2)
+                    D[:, i0:i1, c] = -tr["v"] * g  # arrival
+                    D[:, i0:i1, c + 1] = (self.time[i0:i1] - tr["t"]) * g  # speed
+                    for j in range(n):  # spacing j moves the axles behind it
+                        D[:, i0:i1, c + 2 + j] = -gx[:, :, j + 1:].sum(axis=2)
+                    D[:, i0:i1, c + 2 + n] = (hy.reshape(self.n_s, self.n_t, -1)[:, i0:i1] * w).sum(axis=2)  # lateral
                 a0 += n + 1
-            D = np.stack(out, axis=1)
+                c += n + 3
+            D = D.reshape(-1, p.size)
             return D - st["H"] @ (st["G_inv"] @ (st["H"].T @ D))
 
         res = least_squares(lambda p: evaluate(p)["r"], p0, jac=jacobian, bounds=(lo, hi), x_scale=np.array(scale),
