@@ -49,10 +49,11 @@ def test_a_beam_calibration_over_the_limits_is_refused_at_submission(api, small_
         assert client.get("/api/jobs").json()["total"] == 0
 
 
-def test_a_stream_is_held_to_the_service_s_work_limit(api, wait_job):
+@pytest.mark.parametrize("executor", ["inline", "process"])
+def test_a_stream_is_held_to_the_service_s_work_limit(api, wait_job, executor):
     from core import presets
 
-    with api(max_workers=1, max_solver_work=TIGHT_WORK) as client:
+    with api(executor=executor, max_workers=1, max_solver_work=TIGHT_WORK) as client:
         resp = client.post("/api/streams", json={"case": presets.preset("wim"), "duration": 5.0, "seed": 1})
         assert resp.status_code == 201, resp.text
         _fails_on_the_time_step(wait_job(client, resp.json()["id"], timeout=120))
@@ -90,12 +91,13 @@ def _left(tmp_path, job_id: str) -> list[str]:
     return sorted(p.name for p in directory.iterdir()) if directory.exists() else []
 
 
-def test_a_stream_s_record_is_counted_as_soon_as_it_is_written(api, wait_job, tmp_path, monkeypatch):
+@pytest.mark.parametrize("executor", ["inline", "process"])
+def test_a_stream_s_record_is_counted_as_soon_as_it_is_written(api, wait_job, tmp_path, monkeypatch, executor):
     from app import budget
     from core import presets
 
-    monkeypatch.setattr(budget, "stream_output_bytes", lambda case, duration, fmt: 100_000)
-    with api(max_workers=1, max_data_bytes=200_000_000) as client:
+    monkeypatch.setattr(budget, "stream_output_bytes", lambda case, duration, fmt: 100_000)  # (in the service)
+    with api(executor=executor, max_workers=1, max_data_bytes=200_000_000) as client:
         resp = client.post("/api/streams", json={"case": presets.preset("wim"), "duration": 5.0, "seed": 1})
         assert resp.status_code == 201, resp.text
         done = wait_job(client, resp.json()["id"], timeout=300)
