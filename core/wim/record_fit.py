@@ -96,7 +96,7 @@ class RecordsFit:
             lines = (self.axle_line(trial["y"]),) + ((self.axle_line(trial["y"], True),) if derivatives else ())
             for k, line in enumerate(lines):
                 lo = np.take(line, i, axis=1)
-                step = np.take(line, i + 1, axis=1) - lo
+                step = np.take(np.diff(line, axis=1), i, axis=1)  # line[:, i + 1] - line[:, i]
                 out[2 * k][:, i0:i1] = (lo + step * frac) * mask
                 if k == 0 and derivatives:
                     out[1][:, i0:i1] = step * (mask / dx)
