@@ -99,3 +99,49 @@ def test_a_light_tridem_whose_middle_entry_is_hidden_keeps_its_three_axles():
         assert v.n_axles == len(t.spacings_m) + 1
         assert np.all(np.abs(np.array(v.spacings_m) - t.spacings_m) < 0.15)
         assert abs(v.speed_m_s / t.speed_m_s - 1) < 0.02
+
+
+def test_the_speed_search_picks_the_speed_a_fit_at_each_speed_picks():
+    """RecordsFit.best_speed (the trial's columns built for a whole grid of speeds at once, the
+    normal equations by blocks) returns the speed the same coarse-to-fine grid gives when each
+    speed is scored by a plain least-squares fit of every trial (RecordsFit.solve): for trials
+    given by their entry peaks and by arrival and spacings, with another vehicle held or alone,
+    on records of two trucks with noise."""
+    from core.bridge.cache import modal_model
+    from core.wim.lateral import response_tables
+    from core.wim.record_fit import SPEED_STEP_COARSE, SPEED_STEP_FINE, RecordsFit
+
+    inst = records.default_installation("records")
+    names = list(inst.weigh_stations) + [n for n in inst.axle_stations if n not in inst.weigh_stations]
+    tables = response_tables(modal_model(inst.bridge), [inst.station(n) for n in names], inst.response)
+    rng = np.random.default_rng(5)
+    time = np.arange(2000) * 0.002
+    signal = np.zeros((time.size, len(names)))
+    for (t0, v, y, offsets, loads) in [(0.3, 17.0, 1.9, [0.0, 3.6, 10.6, 11.9], [60e3, 100e3, 80e3, 80e3]),
+                                       (1.1, 23.0, 5.4, [0.0, 4.2, 5.5], [70e3, 90e3, 90e3])]:
+        x = (time - t0)[:, None] * v - np.asarray(offsets)[None, :]
+        signal += np.einsum("sta,a->ts", tables.columns(x, y, 1.8), np.asarray(loads))
+    signal += 0.02 * np.abs(signal).max() * rng.standard_normal(signal.shape)
+    fit = RecordsFit(signal, 0.002, tables, 1.8, {0: len(names) - 2, 1: len(names) - 1}, step=4)
+    truck = {"lane": 0, "y": 1.9, "t": 0.31, "s": [3.5, 7.1, 1.3], "v": 15.0}
+    other = {"lane": 1, "y": 5.4, "t": 1.12, "s": [4.2, 1.3], "v": 22.0}
+    peaks = {"lane": 1, "y": 5.4, "peaks": np.array([1.2, 1.38, 1.44]), "heights": np.ones(3), "v": 20.0}
+    speed_range = (2.0, 50.0)
+
+    def reference(trials, k):
+        def score(v):
+            return fit.solve([dict(tr, v=float(v)) if i == k else tr for i, tr in enumerate(trials)])
+        step = SPEED_STEP_COARSE
+        grid = np.exp(np.arange(np.log(speed_range[0]), np.log(speed_range[1]) + 1e-12, step))
+        while True:
+            best = float(grid[int(np.argmin([score(v) for v in grid]))])
+            if step <= SPEED_STEP_FINE * 1.0001:
+                return best
+            grid = best * np.exp(np.arange(-step, step + 1e-12, step / 5))
+            grid = grid[(grid >= speed_range[0]) & (grid <= speed_range[1])]
+            step /= 5
+
+    for trials, k in [([truck, other], 0), ([truck, other], 1), ([truck], 0), ([truck, peaks], 1), ([peaks], 0)]:
+        got = fit.best_speed(trials, k, speed_range)
+        assert got == pytest.approx(reference(trials, k), rel=1e-12)
+    assert abs(fit.best_speed([truck, other], 0, speed_range) / 17.0 - 1) < 0.02  # the truck's own speed
