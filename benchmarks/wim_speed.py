@@ -11,13 +11,18 @@ the wall time. Writes ``benchmarks/wim_speed_results.json``.
     python benchmarks/wim_speed.py              # 10 minutes, scaled to an hour
     python benchmarks/wim_speed.py --minutes 60 # a full hour
     python benchmarks/wim_speed.py --compare REV --repeats 3
+    python benchmarks/wim_speed.py --compare REV --repeats 3 --records   # axles from the records
 
 ``--compare REV`` weighs the same record (detectors) with the tree at git revision ``REV`` (its
 ``core`` and ``app``, extracted to a temporary folder; the engine's compiled kernels copied over
 where their source is the same) and with this tree, alternately, ``--repeats`` times each, every
 run in a fresh process after a warm-up weighing; it reports each side's median CPU time, the ratio
 of the medians and the median of the paired ratios, the load average around each run, and whether
-the two trees' ``vehicles.json`` content is the same (the largest differences otherwise).
+the two trees' ``vehicles.json`` content is the same (the largest differences otherwise). With
+``--records`` the compared weighing finds the axles from the records (no detectors) and the result
+goes to ``benchmarks/wim_speed_compare_records.json``; either kind of comparison rewrites the
+section of docs/benchmarks.md from the last full run's ``wim_speed_results.json`` and both
+comparisons' files.
 """
 from __future__ import annotations
 
@@ -37,8 +42,8 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 ROOT = Path(__file__).resolve().parent.parent
-#: ``--child ROOT RECORD WARM OUT`` (a run of :func:`compare`): the engine is imported from that tree
-_CHILD = len(sys.argv) == 6 and sys.argv[1] == "--child"
+#: ``--child ROOT RECORD WARM OUT KINEMATICS`` (a run of :func:`compare`): the engine is imported from that tree
+_CHILD = len(sys.argv) == 7 and sys.argv[1] == "--child"
 sys.path.insert(0, sys.argv[2] if _CHILD else str(ROOT))
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -49,6 +54,7 @@ from core import modal_model, presets, simulate_stream, weigh_file, write_stream
 TARGET_S = 60.0
 OUT = ROOT / "benchmarks" / "wim_speed_results.json"
 COMPARE_OUT = ROOT / "benchmarks" / "wim_speed_compare.json"
+COMPARE_RECORDS_OUT = ROOT / "benchmarks" / "wim_speed_compare_records.json"
 BEGIN, END = "<!-- wim_speed: written by benchmarks/wim_speed.py -->", "<!-- /wim_speed -->"
 
 
@@ -65,7 +71,8 @@ def doc_lines(doc: dict, commit: str) -> list[str]:
             " on this shared machine, whose load average is given.", "",
             "| kinematics | record | CPU | CPU per hour of record | wall per hour | load | trucks weighed | 60 s target |",
             "|---|---|---|---|---|---|---|---|", *rows, "",
-            f"Peak memory {doc['peak_rss_mb']:.0f} MB ({doc['note']}).", *compare_lines(), END]
+            f"Peak memory {doc['peak_rss_mb']:.0f} MB ({doc['note']}).", *compare_lines(),
+            *compare_lines(COMPARE_RECORDS_OUT), END]
 
 
 def compare_lines(path: Path = COMPARE_OUT) -> list[str]:
@@ -75,8 +82,10 @@ def compare_lines(path: Path = COMPARE_OUT) -> list[str]:
     c = json.loads(path.read_text())
     before, after = c["median_cpu_s"]["before"], c["median_cpu_s"]["after"]
     diffs = ", ".join(f"{k} {v if isinstance(v, str) else f'{v:.2g}'}" for k, v in sorted(c["largest_differences"].items()))
-    return ["", f"Before and after (`python benchmarks/wim_speed.py --compare {c['revision']} --repeats {c['repeats']}`,"
-            f" {c['date']}): the same {c['record_s']:g} s record weighed with detectors by tree `{c['revision']}` and by this"
+    records = c.get("kinematics") == "records"
+    return ["", f"Before and after (`python benchmarks/wim_speed.py --compare {c['revision']} --repeats {c['repeats']}"
+            f"{' --records' if records else ''}`, {c['date']}): the same {c['record_s']:g} s record weighed"
+            f" {'from the records (no detectors)' if records else 'with detectors'} by tree `{c['revision']}` and by this"
             f" one, alternately, {c['repeats']} runs each in fresh processes: median CPU {before:.2f} s before and"
             f" {after:.2f} s after ({c['median_cpu_per_hour_s']['before']:.0f} and {c['median_cpu_per_hour_s']['after']:.0f} s"
             f" per hour of record), ratio of the medians {c['ratio_of_medians']:.2f} (median of the paired ratios"
@@ -86,12 +95,16 @@ def compare_lines(path: Path = COMPARE_OUT) -> list[str]:
             + (f" {c['note']}" if c.get("note") else "")]
 
 
-def _child(record: str, warm: str, out: str) -> None:
-    """One timed weighing (detectors) with the tree the engine was imported from (``--child ROOT``),
-    after a warm-up: prints its CPU and wall time, writes the result's vehicles, cars and events to
-    ``out``."""
+def _child(record: str, warm: str, out: str, kinematics: str = "detectors") -> None:
+    """One timed weighing (``kinematics``: detectors or records) with the tree the engine was
+    imported from (``--child ROOT``), after a warm-up: prints its CPU and wall time, writes the
+    result's vehicles, cars and events to ``out``."""
     case = WimCaseSchema.model_validate(presets.preset("wim"))
     installation = case.to_installation()
+    if kinematics == "records":
+        from core.studies.stream import records_variant
+
+        installation = records_variant(installation)
     model = modal_model(installation.bridge)
     weigh_file(warm, installation, model)
     load = os.getloadavg()[0]
@@ -120,7 +133,7 @@ def _largest_differences(a, b, path: str = "", out: dict | None = None) -> dict:
     return out
 
 
-def compare(rev: str, repeats: int, minutes: float) -> dict:
+def compare(rev: str, repeats: int, minutes: float, kinematics: str = "detectors") -> dict:
     """Weigh one record with the tree at ``rev`` and with this one, alternately (module docstring)."""
     case = WimCaseSchema.model_validate(presets.preset("wim"))
     installation = case.to_installation()
@@ -147,11 +160,11 @@ def compare(rev: str, repeats: int, minutes: float) -> dict:
         for k in range(repeats):
             for side, root in (("before", old), ("after", ROOT)):
                 got = subprocess.run([sys.executable, __file__, "--child", str(root), str(path), str(warm),
-                                      str(tmp / f"{side}.json")], capture_output=True, text=True, check=True)
+                                      str(tmp / f"{side}.json"), kinematics], capture_output=True, text=True, check=True)
                 runs[side].append(json.loads(got.stdout.strip().splitlines()[-1]))
         a, b = (json.loads((tmp / f"{s}.json").read_text()) for s in ("before", "after"))
     med = {s: statistics.median(r["cpu_s"] for r in runs[s]) for s in runs}
-    return {"revision": rev, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "record_s": duration,
+    return {"revision": rev, "kinematics": kinematics, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "record_s": duration,
             "repeats": repeats, "runs": runs,
             "median_cpu_s": med, "ratio_of_medians": med["after"] / med["before"],
             "median_paired_ratio": statistics.median(x["cpu_s"] / y["cpu_s"] for x, y in zip(runs["after"], runs["before"])),
@@ -161,22 +174,31 @@ def compare(rev: str, repeats: int, minutes: float) -> dict:
             "identical": a == b, "largest_differences": _largest_differences(a, b)}
 
 
+def _commit() -> str:
+    """This tree's short commit id."""
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT,
+                         check=False).stdout.strip()
+    return out or "unknown"
+
+
 def main() -> None:
     if _CHILD:
         _child(*sys.argv[3:])
         return
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--minutes", type=float, default=10.0)
-    p.add_argument("--records", action="store_true", help="also weigh without detectors (axles from the records)")
+    p.add_argument("--records", action="store_true", help="also weigh without detectors (axles from the records); with --compare: compare that weighing")
     p.add_argument("--compare", metavar="REV", help="weigh with the tree at git revision REV and this one, alternately")
     p.add_argument("--repeats", type=int, default=3, help="--compare: runs of each tree (default 3)")
     p.add_argument("--note", default="", help="--compare: a sentence kept with the result (what changed between the trees)")
     args = p.parse_args()
     if args.compare:
-        doc = compare(args.compare, args.repeats, args.minutes)
+        doc = compare(args.compare, args.repeats, args.minutes, "records" if args.records else "detectors")
         doc["note"] = args.note
-        COMPARE_OUT.write_text(json.dumps(doc, indent=1) + "\n")
+        (COMPARE_RECORDS_OUT if args.records else COMPARE_OUT).write_text(json.dumps(doc, indent=1) + "\n")
         print(json.dumps(doc, indent=1))
+        if OUT.exists():
+            write_section(BEGIN, END, doc_lines(json.loads(OUT.read_text()), _commit()))
         return
     case = WimCaseSchema.model_validate(presets.preset("wim"))
     installation = case.to_installation()
@@ -212,8 +234,7 @@ def main() -> None:
            "note": "peak RSS includes the simulation of the record held in memory before it is written"}
     doc["date"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     OUT.write_text(json.dumps(doc, indent=1) + "\n")
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    write_section(BEGIN, END, doc_lines(doc, commit or "unknown"))
+    write_section(BEGIN, END, doc_lines(doc, _commit()))
     print(json.dumps(doc, indent=1))
 
 
