@@ -20,6 +20,9 @@ MIN_AXLE_SPACING_M = 1.0
 #: Speed grids of the search: a coarse relative step over the whole range, then steps five times
 #: finer around the best (± one step of the grid before) down to the fine one.
 SPEED_STEP_COARSE, SPEED_STEP_FINE = 0.1, 0.004
+#: The speed search builds the trial's columns for this many samples of its bands at most at once
+#: (the speeds of a grid together, within this bound of memory).
+GRID_ROWS = 8192
 
 
 def _least_squares(H: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -170,12 +173,20 @@ class RecordsFit:
                 rows.append(max(i1 - i0, 0))
                 arrivals.append(arrival)
                 offs.append(offsets)
-            if todo:
-                n = np.asarray(rows, dtype=np.int64)
-                seg = np.repeat(np.arange(len(todo)), n)
-                idx = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + np.repeat([b[0] for b in bands], n)
-                x = (self.time[idx] - np.asarray(arrivals)[seg])[:, None] * np.asarray(todo)[seg, None] \
-                    - np.asarray(offs)[seg]
+            Gs, rhss, which = [], [], []
+            m = n_a + (offs[0].size if todo else 0)
+            first = 0
+            while first < len(todo):  # speeds in chunks of at most GRID_ROWS samples (a speed at least)
+                last, total = first + 1, rows[first]
+                while last < len(todo) and total + rows[last] <= GRID_ROWS:
+                    total += rows[last]
+                    last += 1
+                n = np.asarray(rows[first:last], dtype=np.int64)
+                seg = np.repeat(np.arange(last - first), n)
+                idx = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) \
+                    + np.repeat([b[0] for b in bands[first:last]], n)
+                x = (self.time[idx] - np.asarray(arrivals[first:last])[seg])[:, None] \
+                    * np.asarray(todo[first:last])[seg, None] - np.asarray(offs[first:last])[seg]
                 on = (x > 0.0) & (x < on_span)
                 # the trial's weighted columns: its axle line interpolated (as ResponseTables.columns,
                 # zero off the span)
@@ -186,23 +197,22 @@ class RecordsFit:
                 starts = np.cumsum(n) - n
                 count = np.concatenate([[0], np.cumsum(on.any(axis=1))])
                 any_on = count[starts + n] > count[starts]
-                m = n_a + H_all.shape[2]
-            Gs, rhss, which = [], [], []
-            for q, v in enumerate(todo):
-                if n[q] == 0 or not any_on[q]:  # the trial never on the span: the others' fit alone
-                    known[v] = alone
-                    continue
-                band = slice(*bands[q])
-                H = H_all[:, starts[q]:starts[q] + n[q]].reshape(-1, H_all.shape[2])
-                HtH = H.T @ H
-                Htb = H.T @ B[:, band].ravel()
-                AtH = A3[:, band].reshape(H.shape[0], -1).T @ H
-                G = np.empty((m, m))
-                G[:n_a, :n_a], G[:n_a, n_a:], G[n_a:, :n_a], G[n_a:, n_a:] = AtA, AtH, AtH.T, HtH
-                G.flat[::m + 1] += 1e-10 * max((tr_AtA + float(np.trace(HtH))) / m, 1e-300)
-                Gs.append(G)
-                rhss.append(np.concatenate([Atb, Htb]))
-                which.append(v)
+                for q, v in enumerate(todo[first:last]):
+                    if n[q] == 0 or not any_on[q]:  # the trial never on the span: the others' fit alone
+                        known[v] = alone
+                        continue
+                    band = slice(*bands[first + q])
+                    H = H_all[:, starts[q]:starts[q] + n[q]].reshape(-1, H_all.shape[2])
+                    HtH = H.T @ H
+                    Htb = H.T @ B[:, band].ravel()
+                    AtH = A3[:, band].reshape(H.shape[0], -1).T @ H
+                    G = np.empty((m, m))
+                    G[:n_a, :n_a], G[:n_a, n_a:], G[n_a:, :n_a], G[n_a:, n_a:] = AtA, AtH, AtH.T, HtH
+                    G.flat[::m + 1] += 1e-10 * max((tr_AtA + float(np.trace(HtH))) / m, 1e-300)
+                    Gs.append(G)
+                    rhss.append(np.concatenate([Atb, Htb]))
+                    which.append(v)
+                first = last
             if which:
                 W = np.linalg.solve(np.stack(Gs), np.stack(rhss)[:, :, None])[:, :, 0]
                 for v, w, rhs in zip(which, W, rhss):
