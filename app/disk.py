@@ -62,9 +62,6 @@ def size_text(n: float) -> str:
     return f"{n / 1e6:,.1f} MB" if abs(n) < 1e10 else f"{n / 1e9:,.2f} GB"
 
 
-_size = size_text
-
-
 def check_written(out_dir: str | Path | None, what: str) -> None:
     """In a job's work, right after it closed files it wrote itself into its directory ``out_dir`` (the engine's
     record, the dashboard's views: not through :func:`app.tasks.store_files`): raise
@@ -154,24 +151,24 @@ class DiskBudget:
         short, why = 0, None
         if self.max_bytes is not None and used + held + estimate > self.max_bytes:
             short = used + held + estimate - self.max_bytes
-            why = (f"the data directory holds {_size(used)} and its queued and running jobs are estimated to write "
-                   f"{_size(held)} more; this job's output, estimated at {_size(estimate)}, does not fit in the "
-                   f"budget of {_size(self.max_bytes)} (AXLELOAD_MAX_DATA_BYTES)")
+            why = (f"the data directory holds {size_text(used)} and its queued and running jobs are estimated to "
+                   f"write {size_text(held)} more; this job's output, estimated at {size_text(estimate)}, does not fit "
+                   f"in the budget of {size_text(self.max_bytes)} (AXLELOAD_MAX_DATA_BYTES)")
         free = self.free_bytes() - held - FREE_MARGIN_BYTES
         if estimate > free and estimate - free > short:
             short = estimate - free
-            why = (f"the data directory's file system has {_size(self.free_bytes())} free, and queued and running "
-                   f"jobs are estimated to write {_size(held)}; this job's output, estimated at {_size(estimate)}, "
-                   "does not fit")
+            why = (f"the data directory's file system has {size_text(self.free_bytes())} free, and queued and "
+                   f"running jobs are estimated to write {size_text(held)}; this job's output, estimated at "
+                   f"{size_text(estimate)}, does not fit")
         return short, why
 
     def admit(self, estimate: int) -> None:
         """Make room for a job whose output is estimated at ``estimate`` bytes, evicting the oldest finished
         jobs if need be; :class:`DataBudgetFull` if it cannot be made. Call :meth:`hold` once it is stored."""
         if self.max_bytes is not None and estimate > self.max_bytes:
-            raise DataBudgetFull(f"this job's output is estimated at {_size(estimate)}, over the whole budget of the "
-                                 f"data directory ({_size(self.max_bytes)}, AXLELOAD_MAX_DATA_BYTES); ask for a "
-                                 "smaller one (fewer stations, a larger time step, fewer cases)")
+            raise DataBudgetFull(f"this job's output is estimated at {size_text(estimate)}, over the whole budget of "
+                                 f"the data directory ({size_text(self.max_bytes)}, AXLELOAD_MAX_DATA_BYTES); ask for "
+                                 "a smaller one (fewer stations, a larger time step, fewer cases)")
         with self._lock:
             short, why = self._shortfall(estimate)
             if short > 0 and time.monotonic() - self._scanned_at > 0.5:
@@ -221,7 +218,8 @@ class DiskBudget:
             freed += size
             evicted += 1
         if evicted:
-            log.warning("disk budget: deleted the %d oldest finished job(s), %s, to make room", evicted, _size(freed))
+            log.warning("disk budget: deleted the %d oldest finished job(s), %s, to make room", evicted,
+                        size_text(freed))
             self._rescan()
         return evicted
 
